@@ -177,7 +177,8 @@ def cmd_run(args, comm) -> int:
     os.makedirs(out, exist_ok=True)
     args.out_resolved = out
     comm.barrier()
-    sim = Simulation(case, out, comm=comm, log=log, restart=restart, max_wall=max_wall)
+    sim = Simulation(case, out, comm=comm, log=log, restart=restart, max_wall=max_wall,
+                     case_dir=os.path.dirname(os.path.abspath(str(args.case))))
     return sim.run()
 
 

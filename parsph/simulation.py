@@ -17,7 +17,8 @@ import numpy as np
 from parsph import backend
 from parsph.boundary import walls
 from parsph.config.load import dump_yaml, to_mapping
-from parsph.fluid import eos, wcsph
+from parsph.fluid import divergence, eos, wcsph
+from parsph.fsi import coupling
 from parsph.io import diagnostics, layout
 from parsph.io.writer import local_sets, read_state, remove_state, resolve_writer, write_state
 from parsph.log import Log, Progress
@@ -48,8 +49,13 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
     rho0, c0 = case.fluid.rho0, case.fluid.c0
     layers_default = int(math.ceil(2.0 * case.h / dp - 1e-9))
     blocks: list[generate.Block] = []
+    # fluid is not generated inside structures and wall boxes (a plate standing in the water, a gate)
+    solids_boxes = [(np.asarray(b.lo), np.asarray(b.hi)) for b in list(case.structures) + list(case.walls.boxes)]
     for b in case.fluid_blocks:
-        blocks.append(generate.Block(b.name, FLUID, generate.lattice(b.lo, b.hi, dp)))
+        x = generate.lattice(b.lo, b.hi, dp)
+        for lo, hi in solids_boxes:
+            x = x[~np.all((x > lo - 1e-9) & (x < hi + 1e-9), axis=1)]
+        blocks.append(generate.Block(b.name, FLUID, x))
     for t in case.walls.tanks:
         nl = t.layers if t.layers is not None else layers_default
         blocks.append(generate.Block(t.name, WALL, generate.tank_walls(t.lo, t.hi, dp, nl, t.open_top, case.up_axis)))
@@ -72,6 +78,7 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
     data["body"] = np.full(n, -1, np.int32)
     data["fixed"] = np.zeros(n, np.int8)
     data["nref"] = np.zeros(n, np.int32)
+    data["rhos"] = np.zeros(n)
     table, off = [], 0
     for k, b in enumerate(blocks):
         table.append((b.name, SET_NAMES[b.ptype], off, b.n))
@@ -81,10 +88,19 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
             data["rho"][sl] = generate.hydrostatic_density(b.x, fb.lo, fb.hi, rho0, c0, case.gravity)
         if b.ptype == SOLID:
             s = case.structures[k - n_before_solids]
-            generate.init_structure(s, b.x, dp, case.h, {f: data[f][sl] for f in ("X", "V0", "m", "rho", "v", "fixed", "nref")})
+            generate.init_structure(s, b.x, dp, case.h, {f: data[f][sl] for f in ("X", "V0", "m", "rhos", "v", "fixed", "nref")})
             data["body"][sl] = k - n_before_solids
         off += b.n
+    data["vbar"] = data["v"].copy()
+    set_fluid_mass(data, rho0)
     return data, table
+
+
+def set_fluid_mass(data: dict, rho0: float) -> None:
+    """``mf``, the mass the fluid kernels see: m for fluid and wall particles; for structure
+    particles rho0_fluid V0, so that a structure particle stands for the same fluid volume
+    (m/rho = V0) as a wall particle whatever the structure's own density."""
+    data["mf"] = np.where(data["ptype"] == SOLID, rho0 * data["V0"], data["m"])
 
 
 def default_domain(case, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -100,7 +116,7 @@ def default_domain(case, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 class Simulation:
     def __init__(self, case, out_dir: str, comm=None, log: Log | None = None, restart: str | None = None,
-                 max_wall: float | None = None):
+                 max_wall: float | None = None, case_dir: str = "."):
         self.bodies = Bodies(case, case.h, case.particles.dp)
         self.case = case
         self.out = out_dir
@@ -132,8 +148,10 @@ class Simulation:
         self.restart_step = None
         if restart is not None:
             self._load_checkpoint(restart, data)
+            set_fluid_mass(data, self.rho0)
         else:
             data["xb"] = data["x"].copy()
+        self.motions = self._build_motions(case, case_dir, data, fresh=restart is None)
         axis = case.parallel.axis if case.parallel.axis is not None else default_axis(self.domain_lo, self.domain_hi)
         self.slabs = Slabs(self.comm.size, axis, self.domain_lo[axis], self.r_list,
                            self.domain_hi[axis] - self.domain_lo[axis])
@@ -152,6 +170,10 @@ class Simulation:
         self.cells = CellList(self.domain_lo, self.r_list)
         self.nlist = NeighbourList(self.r_list)
         self.halo = Halo(self.comm, self.slabs, self.r_list)
+        self._at_step_start = False
+        self.subcycle = bool(self.bodies) and self.has_fluid and case.fsi.subcycling
+        self.substeps = 1
+        self.solid_rows = np.zeros(0, np.int64)
         self._stop_signal = None
         self.builds = 0
         self.rebalances = 0
@@ -160,7 +182,74 @@ class Simulation:
         f = os.environ.get("PARSPH_FAULT")
         self._fault = tuple(int(v) for v in f.split(":")) if f else None
         self.build_neighbours(from_checkpoint=True)
+        self._apply_motions(self.t)
         eos.update_fluid_pressure(self.store.rho, self.store.p, self.store.ptype, self.store.n, self.c2, self.rho0)
+
+    # ------------------------------------------------------------------ moving walls
+    def _build_motions(self, case, case_dir: str, data: dict, fresh: bool) -> list:
+        """[(Motion, first gid, end gid, removed)] of walls.motions; the group's reference X = x at t = 0."""
+        from parsph.boundary import motion as mo
+
+        out = []
+        for k, m in enumerate(case.walls.motions):
+            where = f"walls.motions[{k}]"
+            blk = [b for b in self.blocks if b[0] == m.group and b[1] == "wall"]
+            _, _, first, count = blk[0]
+            law = None
+            if m.series is not None:
+                sf = m.series
+                col = lambda c: int(c) if str(c).isdigit() else c  # noqa: E731
+                law = mo.load_series(sf.path, col(sf.time_column), col(sf.value_column), base_dir=case_dir,
+                                     window=sf.window, name=f"{where}.series")
+            if m.kind == "rotation":
+                motion = mo.Motion("rotation", self.dim, angle=law if law is not None else m.angle, center=m.center,
+                                   axis=m.axis, unit=m.unit, start=m.start, until=m.until, name=where)
+            else:
+                disp = list(m.displacement) if m.displacement is not None else ["0"] * self.dim
+                if law is not None:
+                    disp[m.series_axis if m.series_axis is not None else case.up_axis] = law
+                motion = mo.Motion("translation", self.dim, displacement=disp, start=m.start, until=m.until,
+                                   name=where)
+            if fresh:
+                sl = slice(first, first + count)
+                data["X"][sl] = data["x"][sl]
+            removed = m.until is not None and self.t > m.until
+            out.append([motion, first, first + count, removed])
+        return out
+
+    def _apply_motions(self, t: float) -> None:
+        """Positions, velocities and accelerations (aw) of every moving group at time t, owned and ghosts."""
+        s = self.store
+        for motion, lo, hi, removed in self.motions:
+            if removed:
+                continue
+            rows = np.flatnonzero((s.gid >= lo) & (s.gid < hi))
+            if rows.size == 0:
+                continue
+            x = np.empty((rows.size, self.dim))
+            v = np.empty_like(x)
+            a = np.empty_like(x)
+            motion.apply(s.X[rows], t, x, v, a)
+            s.x[rows] = x
+            s.v[rows] = v
+            s.aw[rows] = a
+
+    def _motions_due_removal(self) -> bool:
+        return any(not m[3] and m[0].until is not None and self.t > m[0].until for m in self.motions)
+
+    def _remove_expired_groups(self) -> None:
+        s = self.store
+        for m in self.motions:
+            motion, lo, hi, removed = m
+            if not removed and motion.until is not None and self.t > motion.until:
+                n = s.n_owned
+                idx = np.flatnonzero((s.gid[:n] >= lo) & (s.gid[:n] < hi))
+                s.remove_owned(idx)
+                m[3] = True
+                gone = self.comm.allreduce_sum(int(idx.size))
+                self.n_total -= gone
+                self.log.info(f"t = {self.t:.6g} s: removed wall group '{motion.name}' ({gone} particles; until = "
+                              f"{motion.until:g} s)")
 
     # ------------------------------------------------------------------ state files
     def _load_checkpoint(self, path: str, data: dict) -> None:
@@ -274,6 +363,8 @@ class Simulation:
         the continued run sums in the same order (bitwise restart, on any rank count)."""
         s = self.store
         s.drop_ghosts()
+        if self._at_step_start and self._motions_due_removal():  # particle counts change only between steps
+            self._remove_expired_groups()
         n = s.n_owned
         if not from_checkpoint:
             s.xb[:n] = s.x[:n]
@@ -284,6 +375,10 @@ class Simulation:
         self.halo.build_ghosts(s)
         self.cells.sort(s.xb, s.gid)
         self.nlist.build(s.xb, s.ptype, self.cells, s.n_owned)
+        self.solid_rows = np.flatnonzero(s.ptype == SOLID)
+        self._fluid_rows = np.flatnonzero(s.ptype[: s.n_owned] == FLUID)
+        self._div = np.zeros(s.n)
+        self._acc = np.zeros((s.n, self.dim))
         if self.bodies:
             self.bodies.rebuild(s, self.comm, self.halo)
         self.builds += 1
@@ -304,66 +399,205 @@ class Simulation:
             if not np.array_equal(old, self.slabs.cuts):
                 self.rebalances += 1
 
-    def ensure_neighbours(self) -> None:
+    def ensure_neighbours(self, step_start: bool = False) -> None:
         """Rebuild the list when any particle (on any rank) moved more than skin*h since the
         last build: then every pair closer than 2h is still in the list (module sph.neighbours)."""
         s = self.store
+        self._at_step_start = step_start
         disp = integrator.max_displacement(s.x, s.xb, s.n_owned)
-        if self.comm.allreduce_max(disp) > self.skin_limit:
+        if self.comm.allreduce_max(disp) > self.skin_limit or (step_start and self._motions_due_removal()):
             self.build_neighbours()
+            self._apply_motions(self.t)
 
     def rates(self, push_history: bool = False) -> None:
-        """Pressure, wall extrapolation, fluid rates; structure rates (``push_history``: this is
-        the first evaluation of a step, which records the DHGC error history)."""
+        """Fluid rates (with the coupling force on the structures), then structure rates
+        (``push_history``: this is the first evaluation of a step, which records the DHGC error history)."""
+        self.fluid_rates()
+        if self.bodies:
+            self.structure_rates(push_history)
+
+    def fluid_rates(self) -> None:
+        """Pressure, wall and structure extrapolation, fluid rates, and the fluid force on the
+        structure particles (``afsi``; parsph.fsi.coupling)."""
+        if not self.has_fluid:
+            return
         s, c = self.store, self.case
         n = s.n_owned
         nl = self.nlist
-        if self.has_fluid:
-            self.halo.refresh(s, ("x", "v", "rho"), FLUID)  # fixed walls: their x, v do not change
-            eos.update_fluid_pressure(s.rho, s.p, s.ptype, s.n, self.c2, self.rho0)  # owned and ghosts
-            no_slip = c.walls.slip == "no_slip"
-            walls.extrapolate_walls(s.x, s.v, s.rho, s.p, s.vw, s.a, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d,
-                                    self.gvec, self.c2, self.rho0, no_slip)
-            self.halo.refresh(s, ("p", "rho", "vw"), WALL)  # ghost walls get their owner's extrapolation
-            wcsph.fluid_rates(s.x, s.v, s.vw, s.rho, s.p, s.m, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d,
-                              self.gvec, self.c0, self.rho0, wcsph.DIFFUSION[c.fluid.diffusion], c.fluid.delta,
-                              wcsph.VISCOSITY[c.fluid.viscosity], c.fluid.nu, c.fluid.alpha, no_slip, s.a, s.drho)
+        self.halo.refresh(s, ("x", "v", "rho"), FLUID)  # fixed walls: their x, v do not change
+        v = s.v
         if self.bodies:
-            self.halo.refresh(s, ("x", "v"), SOLID)
-            self.bodies.first_pass(s, push_history)
-            self.halo.refresh(s, SOLID_HALO_FIELDS, SOLID)
-            self.bodies.second_pass(s)
+            self.halo.refresh(s, ("x", "v", "vbar") if self.subcycle else ("x", "v"), SOLID)
+            if self.subcycle:  # the fluid sees the structures' velocity averaged over the last step
+                v = s.v.copy()
+                v[self.solid_rows] = s.vbar[self.solid_rows]
+        eos.update_fluid_pressure(s.rho, s.p, s.ptype, s.n, self.c2, self.rho0)  # owned and ghosts
+        no_slip = c.walls.slip == "no_slip"
+        walls.extrapolate_walls(s.x, v, s.rho, s.p, s.vw, s.aw, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d,
+                                self.gvec, self.c2, self.rho0, no_slip)
+        self.halo.refresh(s, ("p", "rho", "vw"), WALL)  # ghost walls get their owner's extrapolation
+        if self.bodies:
+            self.halo.refresh(s, ("p", "rho", "vw"), SOLID)
+        visc = wcsph.VISCOSITY[c.fluid.viscosity]
+        fl = c.fluid
+        if fl.vem or fl.hpdc:
+            divergence.velocity_divergence(s.x, v, s.rho, s.mf, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d,
+                                           self._div)
+        if fl.vem:
+            divergence.inner_set(s.x, s.rho, s.mf, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d, self.dim, s.inner,
+                                 threshold=fl.surface_threshold, surface=s.surface,
+                                 exchange=lambda _: self.halo.refresh(s, ("surface",), FLUID))
+            self.halo.refresh(s, ("inner",), FLUID)
+        wcsph.fluid_rates(s.x, v, s.vw, s.rho, s.p, s.mf, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d,
+                          self.gvec, self.c0, self.rho0, wcsph.DIFFUSION[fl.diffusion], fl.delta,
+                          visc, fl.nu, fl.alpha, no_slip, s.a, s.drho, s.inner, fl.vem)
+        fluid = self._fluid_rows
+        if fl.vem:
+            # p_VEM from the previous step's divergence and step (zero on the first step)
+            divergence.vem_pressure(s.rho, s.divu, self.c0, self.dt, s.ptype, n, s.pvem)
+            self.halo.refresh(s, ("pvem",), FLUID)
+            divergence.vem_acceleration(s.x, s.rho, s.mf, s.ptype, s.pvem, s.inner, nl.start, nl.nbr, n, self.h,
+                                        self.a_d, self._acc)
+            s.a[fluid] += self._acc[fluid]
+        if fl.hpdc:
+            self.halo.refresh(s, ("psi",), FLUID)
+            divergence.hpdc_acceleration(s.x, s.rho, s.mf, s.ptype, s.psi, nl.start, nl.nbr, n, self.h, self.a_d,
+                                         self._acc)
+            s.a[fluid] += self._acc[fluid]
+            divergence.hpdc_rate(s.psi, self._div, s.p, s.rho, s.ptype, n, self.c0, fl.hpdc_kp, self.h, s.dpsi)
+        if self.bodies:
+            coupling.structure_force(s.x, v, s.vw, s.rho, s.p, s.mf, s.m, s.ptype, nl.start, nl.nbr, n, self.h,
+                                     self.a_d, self.c0, visc, fl.nu, fl.alpha, no_slip, s.inner, fl.vem, s.pvem,
+                                     fl.vem, s.psi, fl.hpdc, s.afsi)
 
-    def advance(self) -> None:
-        """One predictor-corrector step (stepping.integrator)."""
+    def structure_rates(self, push_history: bool = False) -> None:
+        """TLSPH rates of the structures (plus the held fluid force ``afsi``)."""
+        s = self.store
+        self.halo.refresh(s, ("x", "v"), SOLID)
+        self.bodies.first_pass(s, push_history)
+        self.halo.refresh(s, SOLID_HALO_FIELDS, SOLID)
+        self.bodies.second_pass(s)
+
+    def _divergence_stage(self, stage: str, dt: float) -> None:
+        """HPDC's psi follows the fluid's predictor-corrector; VEM keeps the step's divergence."""
+        fl = self.case.fluid
+        if not (fl.vem or fl.hpdc):
+            return
+        s, f = self.store, self._fluid_rows
+        if stage == "start":
+            s.psi0[f] = s.psi[f]
+        elif stage == "predict":
+            if fl.hpdc:
+                s.psi[f] = s.psi0[f] + 0.5 * dt * s.dpsi[f]
+        else:
+            if fl.hpdc:
+                s.psi[f] = s.psi0[f] + dt * s.dpsi[f]
+            s.divu[f] = self._div[f]
+
+    def _fluid_dt(self) -> float:
         s, c = self.store, self.case
-        n = s.n_owned
-        self.ensure_neighbours()
-        self.rates(push_history=True)
         dt = math.inf
         if self.has_fluid:
-            vmax, amax = timestep.fluid_extremes(s.v, s.a, s.ptype, n)
+            vmax, amax = timestep.fluid_extremes(s.v, s.a, s.ptype, s.n_owned)
             dt = timestep.fluid_dt(self.h, self.c0, c.time.cfl, vmax, amax, c.fluid.nu, c.fluid.viscosity == "laminar",
                                    c.time.dt_max)
+            if c.fluid.hpdc:
+                dt = min(dt, c.time.cfl * divergence.hpdc_time_step(s.p, s.rho, s.ptype, s.n_owned, self.h,
+                                                                    c.fluid.hpdc_kp))
         elif c.time.dt_max is not None:
             dt = c.time.dt_max
-        dt = self.comm.allreduce_min(dt)
-        if self.bodies:
-            dt = min(dt, self.bodies.time_step(s, c.time.cfl, self.comm))
+        return self.comm.allreduce_min(dt)
+
+    def _clip_dt(self, dt: float) -> float:
+        c = self.case
         if c.time.dt_fixed is not None:
             if c.time.dt_fixed > dt and not self._warned_dt:
                 self.log.warn(f"time.dt_fixed = {c.time.dt_fixed:g} s exceeds the CFL time step {dt:.3e} s")
                 self._warned_dt = True
             dt = c.time.dt_fixed
-        remaining = c.time.end - self.t
-        if dt > remaining:
-            dt = remaining
+        return min(dt, c.time.end - self.t)
+
+    def advance(self) -> None:
+        """One step: predictor-corrector (stepping.integrator) of everything with one time step,
+        or, when sub-cycling, of the fluid followed by the structures' sub-steps."""
+        if self.subcycle:
+            return self._advance_multirate()
+        s = self.store
+        self.ensure_neighbours(step_start=True)
+        n = s.n_owned
+        self.rates(push_history=True)
+        dt = self._fluid_dt()
+        if self.bodies:
+            dt = min(dt, self.bodies.time_step(s, self.case.time.cfl, self.comm))
+        dt = self._clip_dt(dt)
         self.dt = dt
-        integrator.save_start(s.x, s.v, s.rho, s.x0, s.v0, s.rho0, n)
+        integrator.save_start(s.x, s.v, s.rho, s.x0, s.v0, s.rho0, n, s.ptype, s.fixed)
+        self._divergence_stage("start", dt)
         integrator.predict(s.x, s.v, s.rho, s.x0, s.v0, s.rho0, s.a, s.drho, s.ptype, s.fixed, n, dt)
+        self._divergence_stage("predict", dt)
+        self._apply_motions(self.t + 0.5 * dt)
         self.ensure_neighbours()
         self.rates()
         integrator.correct(s.x, s.v, s.rho, s.x0, s.v0, s.rho0, s.a, s.drho, s.ptype, s.fixed, n, dt)
+        self._divergence_stage("correct", dt)
+        self._apply_motions(self.t + dt)
+        if self.bodies and self.has_fluid and dt > 0:
+            rows = self.solid_rows[self.solid_rows < n]
+            s.aw[rows] = (s.v[rows] - s.v0[rows]) / dt  # the structure's mean acceleration, for the wall extrapolation
+        self.t += dt
+        self.step += 1
+
+    def _advance_multirate(self) -> None:
+        """Multi-rate step (DESIGN.md "Time stepping for FSI"; the multi-time-step scheme of
+        SPHinXsys, Zhang, Rezavand & Hu 2021 JCP 429):
+
+          1. fluid predictor-corrector over dt_f (CFL of the fluid), the structures held at t^n and
+             seen with vbar, their velocity averaged over the previous step; the coupling force
+             afsi of the corrector evaluation (fluid at t^n+1/2) is kept;
+          2. the structures advance from t^n to t^n + dt_f in n_sub = ceil(dt_f / dt_s) equal
+             predictor-corrector sub-steps (dt_s: CFL with the p-wave speed), with afsi held;
+          3. vbar = (x_s^{n+1} - x_s^n) / dt_f, which is exactly the time average of the
+             sub-steps' velocity (each sub-step moves x by dt_s (v^k + v^{k+1})/2).
+        """
+        s, c = self.store, self.case
+        self.ensure_neighbours(step_start=True)
+        n = s.n_owned
+        self.fluid_rates()
+        dt = self._clip_dt(self._fluid_dt())
+        self.dt = dt
+        integrator.save_start(s.x, s.v, s.rho, s.x0, s.v0, s.rho0, n, s.ptype, s.fixed, integrator.FLUID_ONLY)
+        self._divergence_stage("start", dt)
+        integrator.predict(s.x, s.v, s.rho, s.x0, s.v0, s.rho0, s.a, s.drho, s.ptype, s.fixed, n, dt,
+                           integrator.FLUID_ONLY)
+        self._divergence_stage("predict", dt)
+        self._apply_motions(self.t + 0.5 * dt)
+        self.ensure_neighbours()
+        self.fluid_rates()
+        integrator.correct(s.x, s.v, s.rho, s.x0, s.v0, s.rho0, s.a, s.drho, s.ptype, s.fixed, n, dt,
+                           integrator.FLUID_ONLY)
+        self._divergence_stage("correct", dt)
+        self._apply_motions(self.t + dt)
+        if self.bodies:
+            rows = self.solid_rows[self.solid_rows < n]
+            xs0 = s.x[rows].copy()
+            vs0 = s.v[rows].copy()
+            dts = self.bodies.time_step(s, c.time.cfl, self.comm)
+            nsub = max(1, int(math.ceil(dt / dts - 1e-9)))
+            if nsub > c.fsi.max_substeps:
+                raise RuntimeError(f"the fluid step {dt:.3e} s needs {nsub} structure sub-steps of {dts:.3e} s, more "
+                                   f"than fsi.max_substeps = {c.fsi.max_substeps}: check the structure's modulus, "
+                                   "or raise fsi.max_substeps")
+            h = dt / nsub
+            self.substeps = nsub
+            for _ in range(nsub):
+                integrator.save_rows(s.x, s.v, s.x0, s.v0, rows)
+                self.structure_rates(push_history=True)
+                integrator.predict_rows(s.x, s.v, s.x0, s.v0, s.a, s.fixed, rows, h)
+                self.structure_rates()
+                integrator.correct_rows(s.x, s.v, s.x0, s.v0, s.a, s.fixed, rows, h)
+            if dt > 0:
+                s.vbar[rows] = (s.x[rows] - xs0) / dt
+                s.aw[rows] = (s.v[rows] - vs0) / dt
         self.t += dt
         self.step += 1
 
@@ -399,8 +633,32 @@ class Simulation:
         return None
 
     def diagnostics(self) -> dict:
-        return diagnostics.reduce(self.comm, diagnostics.local_sums(self.store, self.gvec, self.rho0, self.bodies,
-                                                                    self.probe_gids))
+        s = self.store
+        loc = diagnostics.local_sums(s, self.gvec, self.rho0, self.bodies, self.probe_gids)
+        if self.has_fluid:
+            # RMS velocity divergence over Omega_IN (the VEM / HPDC figure of merit)
+            nl, n = self.nlist, s.n_owned
+            self.halo.refresh(s, ("x", "v", "rho"), FLUID)
+            div = np.zeros(s.n)
+            inner = np.zeros(s.n, np.int8)
+            surface = np.zeros(s.n, np.int8)
+            divergence.velocity_divergence(s.x, s.v, s.rho, s.mf, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d, div)
+
+            def swap(flags):
+                s.surface[:] = flags
+                self.halo.refresh(s, ("surface",), FLUID)
+                flags[:] = s.surface
+
+            divergence.inner_set(s.x, s.rho, s.mf, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d, self.dim, inner,
+                                 threshold=self.case.fluid.surface_threshold, surface=surface, exchange=swap)
+            sel = inner[:n] == 1
+            loc["div2_sum"] = float((div[:n][sel] ** 2).sum())
+            loc["div_n"] = int(sel.sum())
+            if self.bodies:
+                sol = np.flatnonzero(s.ptype[:n] == SOLID)
+                loc["fsi_force"] = (s.m[sol, None] * s.afsi[sol]).sum(axis=0)
+                loc["max_neg_fs_distance"] = -float(coupling.min_fluid_distance(s.x, s.ptype, nl.start, nl.nbr, n))
+        return diagnostics.reduce(self.comm, loc)
 
     def _find_probes(self, data) -> list[int]:
         """Global id of the particle nearest to each probe point at the start (by X for structures)."""
@@ -435,7 +693,8 @@ class Simulation:
             except ValueError:  # not the main thread (e.g. inside a test runner thread)
                 pass
         diag = diagnostics.DiagnosticsWriter(os.path.join(out, layout.DIAGNOSTICS_FILE), self.dim, comm.rank,
-                                             self.restart_step, bool(self.bodies), [p.name for p in c.output.probes])
+                                             self.restart_step, bool(self.bodies), [p.name for p in c.output.probes],
+                                             fluid=self.has_fluid)
         n_fluid = comm.allreduce_sum(int((self.store.ptype == FLUID).sum()))
         log.info(f"case '{c.case.name}': {self.dim}D, {self.n_total} particles ({n_fluid} fluid), dp = {self.dp:g} m, "
                  f"h = {self.h:g} m" + (f", c_f = {self.c0:g} m/s" if self.has_fluid else "")

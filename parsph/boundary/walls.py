@@ -9,7 +9,7 @@ For a wall particle w with fluid neighbours f (Shepard sums over the kernel supp
 
 A wall particle without fluid neighbours keeps p = 0, rho = rho_0. The wall's own velocity
 ``v_w`` enters the continuity equation of the fluid (moving walls, Adami eq. 22-23); ``a_w`` is
-the wall's prescribed acceleration (zero for fixed walls).
+the wall's prescribed acceleration (zero for fixed walls; a structure particle's own acceleration).
 """
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ import numba
 import numpy as np
 
 from parsph.backend import CPU_JIT, PARALLEL_JIT
-from parsph.particles.fields import WALL
+from parsph.particles.fields import SOLID, WALL
 from parsph.sph import smoothing
 
 
@@ -78,7 +78,8 @@ _extrapolate_one = build(CPU_JIT, smoothing.w)
 
 @PARALLEL_JIT
 def extrapolate_walls(x, v, rho, p, vw, a_wall, ptype, start, nbr, n, h, a_d, gvec, c2, rho0, no_slip):
-    """Adami extrapolation for every owned wall particle (see module docstring)."""
+    """Adami extrapolation for every owned wall and structure particle (see module docstring;
+    structure particles are moving walls for the fluid, parsph.fsi.coupling)."""
     for i in numba.prange(n):
-        if ptype[i] == WALL:
+        if ptype[i] == WALL or ptype[i] == SOLID:
             _extrapolate_one(i, x, v, rho, p, vw, a_wall, start, nbr, h, a_d, gvec, c2, rho0, no_slip)

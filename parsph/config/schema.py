@@ -59,6 +59,13 @@ class Fluid:
     alpha: float = param(0.01, min=0.0, max=1.0, help="Monaghan artificial viscosity coefficient (viscosity: artificial)")
     diffusion: Literal["fourtakas", "molteni", "none"] = param("fourtakas", help="delta-SPH density diffusion form")
     delta: float = param(0.1, min=0.0, max=1.0, help="density diffusion coefficient")
+    vem: bool = param(False, help="velocity-divergence error mitigation (Khayyer et al. 2023), with its pressure "
+                      "switch F(p_i, p_j) on the main pressure term for inner particles under tension")
+    hpdc: bool = param(False, help="hyperbolic/parabolic divergence cleaning (Fourtakas et al. 2025): a scalar psi "
+                       "advected with the fluid, d psi/dt = -c_f^2 div u - psi/tau")
+    hpdc_kp: float = param(1.0, min=0.0, help="HPDC K_p of the decay rate 1/tau = max(c_f, K_p sqrt(|p|/rho))/h")
+    surface_threshold: Optional[float] = param(None, min=0.0, help="free-surface detection: div r below this marks "
+                                               "a surface particle (default 1.5 in 2D, 2.4 in 3D; Lee et al. 2008)")
 
     @property
     def c0(self) -> float | None:
@@ -93,10 +100,42 @@ class WallBox:
 
 
 @dataclass(frozen=True)
+class SeriesFile:
+    path: str = param(required=True, example="reference/rolling_tank_roll_angle.csv",
+                      help="CSV file (relative to the case file); linear interpolation, held beyond its ends")
+    time_column: str = param("0", help="time column: a header name or a 0-based index")
+    value_column: str = param("1", help="value column: a header name or a 0-based index")
+    window: Optional[float] = param(None, unit="s", min=0.0, min_exclusive=True,
+                                    help="running-mean window of the acceleration (measured data: its second "
+                                    "differences are mostly noise)")
+
+
+@dataclass(frozen=True)
+class WallMotion:
+    group: str = param(required=True, example="tank", help="name of the tank or wall box that moves")
+    kind: Literal["rotation", "translation"] = param(required=True, example="rotation", help="rigid motion")
+    angle: Optional[str] = param(None, example="3.94 * sin(2 * pi * t / 1.214)",
+                                 help="rotation: angle theta(t), a formula in t (numbers, t, + - * / **, math "
+                                 "functions), counter-clockwise positive in 2D")
+    displacement: Optional[tuple[str, ...]] = param(None, help="translation: one formula in t per component (m), "
+                                                    "e.g. ['0', '0.1 * t']")
+    series: Optional[SeriesFile] = param(None, help="the angle (rotation) or the displacement along series_axis "
+                                         "(translation) from a CSV time series instead of a formula")
+    series_axis: Optional[int] = param(None, min=0, max=2, help="translation from a series: the moving axis "
+                                       "(default the vertical)")
+    unit: Literal["deg", "rad"] = param("rad", help="unit of the rotation angle")
+    center: Optional[tuple[float, ...]] = param(None, unit="m", example=(0.5, 0.0), help="rotation centre")
+    axis: Optional[tuple[float, ...]] = param(None, help="rotation axis (3D; 2D: (0, 0, -1) turns clockwise)")
+    start: float = param(0.0, unit="s", help="the motion's clock starts here (rest before)")
+    until: Optional[float] = param(None, unit="s", help="the group is removed after this time (e.g. a lifted gate)")
+
+
+@dataclass(frozen=True)
 class Walls:
     slip: Literal["no_slip", "free_slip"] = param("no_slip", help="wall condition of the viscous term")
     tanks: tuple[Tank, ...] = param((), help="tanks: wall layers around an inner box")
     boxes: tuple[WallBox, ...] = param((), help="boxes filled with wall particles")
+    motions: tuple[WallMotion, ...] = param((), help="prescribed rigid motions of tanks or wall boxes")
 
 
 @dataclass(frozen=True)
@@ -157,6 +196,15 @@ class Structure:
         hg = self.hourglass or Hourglass(kind="dynamic" if enh else "none")
         rs = self.riemann if self.riemann is not None else enh
         return g, hg.kind, hg.alpha, rs
+
+
+@dataclass(frozen=True)
+class Fsi:
+    subcycling: bool = param(True, help="multi-rate stepping: the structures sub-cycle inside each fluid step with "
+                             "their own time step, holding the fluid force; the fluid sees the structures' velocity "
+                             "averaged over the step (false: one common time step for fluid and structures)")
+    max_substeps: int = param(2000, min=1, help="a fluid step that would need more structure sub-steps stops the run "
+                              "with a message (a guard against a mistyped modulus)")
 
 
 @dataclass(frozen=True)
@@ -255,6 +303,7 @@ class Case:
     fluid_blocks: tuple[FluidBlock, ...] = param((), help="boxes filled with fluid particles")
     walls: Walls = param(factory=Walls, help="wall boundaries")
     structures: tuple[Structure, ...] = param((), help="elastic bodies (Total Lagrangian SPH)")
+    fsi: Fsi = param(factory=Fsi, help="fluid-structure coupling and multi-rate time stepping")
     domain: Domain = param(factory=Domain, help="simulation domain")
     time: Time = param(factory=Time, help="time integration")
     output: Output = param(factory=Output, help="snapshots, checkpoints, diagnostics, progress")
@@ -291,6 +340,24 @@ class Case:
             errs += [(f"walls.tanks[{k}].{p}", m) for p, m in _box_errors(t.lo, t.hi, dim, dp, "tank")]
         for k, b in enumerate(self.walls.boxes):
             errs += [(f"walls.boxes[{k}].{p}", m) for p, m in _box_errors(b.lo, b.hi, dim, dp, "wall box")]
+        groups = [t.name for t in self.walls.tanks] + [b.name for b in self.walls.boxes]
+        for k, mo in enumerate(self.walls.motions):
+            where = f"walls.motions[{k}]"
+            if mo.group not in groups:
+                errs.append((f"{where}.group", f"no tank or wall box named '{mo.group}'; known: {', '.join(groups) or 'none'}"))
+            if mo.kind == "rotation":
+                if (mo.angle is None) == (mo.series is None):
+                    errs.append((f"{where}.angle", "a rotation needs exactly one of angle (formula) or series"))
+                if mo.center is None:
+                    errs.append((f"{where}.center", "a rotation needs its centre"))
+                else:
+                    errs += _vec_errors(f"{where}.center", mo.center, dim)
+            else:
+                if (mo.displacement is None) == (mo.series is None):
+                    errs.append((f"{where}.displacement", "a translation needs exactly one of displacement "
+                                 "(formulas) or series"))
+                elif mo.displacement is not None:
+                    errs += _vec_errors(f"{where}.displacement", mo.displacement, dim)
         if any("must be larger" in m or "components" in m for _, m in errs):
             return errs  # the containment checks below need well-formed boxes
         # every fluid block must sit inside some tank (when tanks exist)

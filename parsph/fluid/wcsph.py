@@ -24,6 +24,15 @@ of Lo & Shao 2002 used by DualSPHysics):
     Pi_ij = -alpha c_f mu_ij / rho_bar_ij for u_ij.r_ij < 0, mu_ij = h u_ij.r_ij/(|r_ij|^2+eta^2),
     du_i/dt += -sum_j m_j Pi_ij grad_i W_ij.
 
+Pressure switch (with VEM; Khayyer et al. 2023, VALIDATION.md): for an inner particle (Omega_IN,
+fluid.divergence.inner_set) with p_i < 0 the pair uses p_j - p_i in place of p_i + p_j
+(``tic``), which removes the tensile instability of the symmetric form inside the fluid; boundary
+pairs (walls, structures) use the same switched p_i.
+
+Boundary particles (walls and structures) enter through one pair function, ``boundary_pair``,
+which the FSI coupling also evaluates (parsph.fsi.coupling), so the fluid-structure forces are
+equal and opposite pair by pair.
+
 Each body reads neighbours and writes only particle i (no atomics), so the same body runs under
 numba.prange and as one CUDA thread per particle.
 """
@@ -42,8 +51,31 @@ VISCOSITY = {"none": 0, "laminar": 1, "artificial": 2}
 
 def build(jit, f_kernel):
     @jit
+    def boundary_pair(dx, dy, dz, r2, fij, du0, du1, du2, udr, rhoi, rhoj, pi, pj, mj, h, c0, eta2,
+                      viscosity, nu, alpha_av, no_slip):
+        """Acceleration of fluid particle i due to boundary (wall or structure) particle j.
+
+        The single definition of the fluid-boundary pair force: the fluid rates add it to a_i and
+        the FSI coupling (parsph.fsi.coupling) gives the structure particle j exactly -m_i times
+        it, so the coupling forces cancel pair by pair. du = v_i - vw_j (the wall's ghost
+        velocity) is used by the viscous term, udr = (v_i - v_j).r_ij by the artificial viscosity."""
+        coef = -mj * (pi + pj) / (rhoi * rhoj)
+        if viscosity == 2 and udr < 0.0:
+            coef += mj * alpha_av * c0 * h * udr / ((r2 + eta2) * 0.5 * (rhoi + rhoj))
+        coef *= fij
+        ax = coef * dx
+        ay = coef * dy
+        az = coef * dz
+        if viscosity == 1 and no_slip:
+            cv = mj * 4.0 * nu * fij * r2 / ((rhoi + rhoj) * (r2 + eta2))
+            ax += cv * du0
+            ay += cv * du1
+            az += cv * du2
+        return ax, ay, az
+
+    @jit
     def fluid_rates_one(i, x, v, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
-                        diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho):
+                        diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic):
         # Vectors are carried as three scalars (z = 0 in 2D): LLVM keeps them in registers,
         # which it cannot do for a[i, d] (a may alias x or v). The dim test is loop invariant.
         three = x.shape[1] == 3
@@ -61,6 +93,8 @@ def build(jit, f_kernel):
         vi2 = v[i, 2] if three else 0.0
         rhoi = rho[i]
         pi = p[i]
+        if tic and pi < 0.0 and inner[i] != 0:
+            pi = -pi  # the F switch (VEM, Khayyer et al. 2023): p_j - p_i for inner particles under tension
         dri = 0.0
         diff = 0.0
         ax = 0.0
@@ -84,7 +118,18 @@ def build(jit, f_kernel):
             du2 = (vi2 - v[j, 2]) if three else 0.0
             udr = du0 * dx + du1 * dy + du2 * dz
             dri += udr * fij * vj
-            if diffusion != 0 and jfluid:
+            if not jfluid:
+                # walls and structures: the wall's ghost velocity (Adami no-slip) replaces v_j
+                w0 = vi0 - vw[j, 0]
+                w1 = vi1 - vw[j, 1]
+                w2 = (vi2 - vw[j, 2]) if three else 0.0
+                t0, t1, t2 = boundary_pair(dx, dy, dz, r2, fij, w0, w1, w2, udr, rhoi, rhoj, pi, p[j], mj, h,
+                                           c0, eta2, viscosity, nu, alpha_av, no_slip)
+                ax += t0
+                ay += t1
+                az += t2
+                continue
+            if diffusion != 0:
                 psi = rhoj - rhoi
                 if diffusion == 2:
                     psi += hc2 * (g0 * dx + g1 * dy + g2 * dz)
@@ -97,12 +142,8 @@ def build(jit, f_kernel):
             ax += coef * dx
             ay += coef * dy
             az += coef * dz
-            if viscosity == 1 and (jfluid or no_slip):
+            if viscosity == 1:
                 cv = mj * 4.0 * nu * fij * r2 / ((rhoi + rhoj) * (r2 + eta2))
-                if not jfluid:  # the wall's ghost velocity (Adami no-slip) replaces v_j
-                    du0 = vi0 - vw[j, 0]
-                    du1 = vi1 - vw[j, 1]
-                    du2 = (vi2 - vw[j, 2]) if three else 0.0
                 ax += cv * du0
                 ay += cv * du1
                 az += cv * du2
@@ -112,17 +153,17 @@ def build(jit, f_kernel):
             a[i, 2] = az + g2
         drho[i] = rhoi * dri - 2.0 * delta * h * c0 * diff
 
-    return fluid_rates_one
+    return boundary_pair, fluid_rates_one
 
 
-_fluid_rates_one = build(CPU_JIT, smoothing.f)
+_boundary_pair, _fluid_rates_one = build(CPU_JIT, smoothing.f)
 
 
 @PARALLEL_JIT
 def fluid_rates(x, v, vw, rho, p, m, ptype, start, nbr, n, h, a_d, gvec, c0, rho0,
-                diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho):
+                diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic):
     """a_i and drho_i/dt of every owned fluid particle (module docstring)."""
     for i in numba.prange(n):
         if ptype[i] == FLUID:
             _fluid_rates_one(i, x, v, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
-                             diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho)
+                             diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic)

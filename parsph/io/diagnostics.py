@@ -7,6 +7,10 @@ Columns (SI, per unit depth in 2D):
   with structures: solid_kinetic_energy, strain_energy, solid_momentum_<axis>,
   angular_momentum (about the origin, z component), herr_max, herr_mean (hourglass error),
   n_f1st_fallback;
+  with fluid: div_rms (RMS of the SPH velocity divergence over the inner fluid particles,
+  Omega_IN of fluid.divergence, 1/s);
+  with fluid and structures: fsi_force_<axis> (the fluid's force on all structures, N per unit
+  depth in 2D), min_fs_distance (smallest fluid-structure particle distance, m);
   per probe: <name>_<axis>, the position of the probed particle.
 """
 from __future__ import annotations
@@ -21,12 +25,16 @@ from parsph.particles.fields import FLUID
 AXES = "xyz"
 
 
-def columns(dim: int, solid: bool = False, probes=()) -> list[str]:
+def columns(dim: int, solid: bool = False, probes=(), fluid: bool = False) -> list[str]:
     cols = (["step", "time", "dt", "n_fluid", "mass_fluid"] + [f"momentum_{AXES[d]}" for d in range(dim)]
             + ["kinetic_energy", "potential_energy", "max_speed", "max_density_error"])
+    if fluid:
+        cols += ["div_rms"]
     if solid:
         cols += (["solid_kinetic_energy", "strain_energy"] + [f"solid_momentum_{AXES[d]}" for d in range(dim)]
                  + ["angular_momentum", "herr_max", "herr_mean", "n_f1st_fallback"])
+    if solid and fluid:
+        cols += [f"fsi_force_{AXES[d]}" for d in range(dim)] + ["min_fs_distance"]
     for p in probes:
         cols += [f"{p}_{AXES[d]}" for d in range(dim)]
     return cols
@@ -73,10 +81,11 @@ def reduce(comm, s: dict) -> dict:
 class DiagnosticsWriter:
     """Rank 0 appends rows; on restart rows after the restart step are dropped first."""
 
-    def __init__(self, path: str, dim: int, rank: int, restart_step: int | None, solid: bool = False, probes=()):
+    def __init__(self, path: str, dim: int, rank: int, restart_step: int | None, solid: bool = False, probes=(),
+                 fluid: bool = False):
         self.path, self.dim, self.rank = path, dim, rank
-        self.solid, self.nprobes = solid, len(probes)
-        self.cols = columns(dim, solid, probes)
+        self.solid, self.nprobes, self.fluid = solid, len(probes), fluid
+        self.cols = columns(dim, solid, probes, fluid)
         if rank != 0:
             return
         if restart_step is not None and os.path.exists(path):
@@ -97,11 +106,15 @@ class DiagnosticsWriter:
         row = [step, repr(float(time)), repr(float(dt)), s["n_fluid"], repr(s["mass_fluid"])]
         row += [repr(float(c)) for c in s["momentum"]]
         row += [repr(s[k]) for k in ("kinetic_energy", "potential_energy", "max_speed", "max_density_error")]
+        if self.fluid:
+            row += [repr(float(np.sqrt(s["div2_sum"] / s["div_n"])) if s["div_n"] else "nan")]
         if self.solid:
             row += [repr(s["solid_kinetic_energy"]), repr(s["strain_energy"])]
             row += [repr(float(c)) for c in s["solid_momentum"]]
             row += [repr(s["angular_momentum"]), repr(s["max_herr"]),
                     repr(s["herr_sum"] / max(s["herr_n"], 1)), n_fallback]
+        if self.solid and self.fluid:
+            row += [repr(float(c)) for c in s["fsi_force"]] + [repr(-s["max_neg_fs_distance"])]
         for k in range(self.nprobes):
             row += [repr(float(c)) for c in s[f"probe{k}"]]
         with open(self.path, "a", newline="") as f:

@@ -19,7 +19,7 @@ from parsph.particles.fields import FIELDS, SET_NAMES, SET_TYPES, SOLID
 
 # fields that exist only for structure particles (not written for fluid and wall sets)
 SOLID_ONLY = {"X", "V0", "body", "fixed", "hghist", "F", "stress", "vonmises", "strain", "herr", "alpha", "use2",
-              "Q", "rsB", "nref"}
+              "pk1", "Lref", "Gref", "rsB", "nref", "rhos", "vbar", "afsi"}  # "aw" is written for walls too (moving walls)
 
 
 def local_sets(store, fields) -> dict:

@@ -37,7 +37,7 @@ class Field:
             return (n, dim)
         if self.kind == "tensor":
             return (n, dim, dim)
-        if self.kind == "moment":  # P G (F2nd basis: 5 terms in 2D, 9 in 3D) or P L
+        if self.kind == "moment":  # F2nd basis: 5 terms in 2D, 9 in 3D
             return (n, dim, 5 if dim == 2 else 9)
         if self.kind == "history":
             return (n, DHGC_HISTORY)
@@ -73,9 +73,23 @@ FIELDS: dict[str, Field] = {
         _f("herr", np.float64, "scalar", "1", "hourglass error: Shepard mean of |F_i X_ij - x_ij|/|X_ij|", "output"),
         _f("alpha", np.float64, "scalar", "1", "hourglass control coefficient (DHGC: per particle)", "output"),
         _f("use2", np.int8, "scalar", "1", "1 where F2nd is used, 0 where F1st (fallback or scheme)", "output"),
+        _f("rhos", np.float64, "scalar", "kg/m^3", "structure density rho0/det F (the 'rho' of a structure particle is the density the fluid sees)", "output"),
+        _f("mf", np.float64, "scalar", "kg", "mass the fluid sees: m for fluid and walls, rho0_fluid V0 for structures", "state"),
+        _f("vbar", np.float64, "vector", "m/s", "structure velocity averaged over the last fluid step (what the fluid sees when sub-cycling)", "state"),
+        _f("aw", np.float64, "vector", "m/s^2", "boundary acceleration in the wall pressure extrapolation: prescribed (moving walls) or the structure's mean over the last step", "state"),
+        _f("afsi", np.float64, "vector", "m/s^2", "fluid force on a structure particle per unit mass", "output", "work"),
+        _f("psi", np.float64, "scalar", "m^2/s^2", "HPDC divergence-cleaning scalar (Fourtakas et al. 2025)", "state", "output"),
+        _f("dpsi", np.float64, "scalar", "m^2/s^3", "HPDC rate d psi/dt (last rate evaluation)", "work"),
+        _f("psi0", np.float64, "scalar", "m^2/s^2", "psi at the start of the step", "work"),
+        _f("divu", np.float64, "scalar", "1/s", "SPH velocity divergence of the last step (VEM uses the previous step's)", "state", "output"),
+        _f("pvem", np.float64, "scalar", "Pa", "VEM pressure -rho c^2 dt <div u>^(k-1)", "output", "work"),
+        _f("inner", np.int8, "scalar", "1", "1 for fluid particles in Omega_IN (away from the free surface)", "output"),
+        _f("surface", np.int8, "scalar", "1", "1 for free-surface fluid particles (div r below the threshold)", "output"),
         _f("rsB", np.float64, "tensor", "1", "RS prefactor det(F)^2 F^-T", "work"),
         _f("nref", np.int32, "scalar", "1", "reference neighbours of a structure particle (fixed)", "state"),
-        _f("Q", np.float64, "moment", "Pa", "stress moment P G (F2nd) or P L (F1st) for the momentum equation", "work"),
+        _f("pk1", np.float64, "tensor", "Pa", "first Piola-Kirchhoff stress P = F S (structure)", "work"),
+        _f("Lref", np.float64, "tensor", "1", "F1st correction matrix L (reference data; ghosts get their owner's)", "work"),
+        _f("Gref", np.float64, "moment", "m", "F2nd rows of the inverse moment matrix (reference data; ghosts get their owner's)", "work"),
         _f("xb", np.float64, "vector", "m", "position at the last neighbour-list build (restarts rebuild the same list)", "state"),
         _f("x0", np.float64, "vector", "m", "position at the start of the step", "work"),
         _f("v0", np.float64, "vector", "m/s", "velocity at the start of the step", "work"),

@@ -93,7 +93,7 @@ def init_structure(spec, x: np.ndarray, dp: float, h: float, out: dict) -> None:
     out["X"][...] = x
     out["V0"][...] = dp ** dim
     out["m"][...] = m.rho0 * dp ** dim
-    out["rho"][...] = m.rho0
+    out["rhos"][...] = m.rho0
     fixed = np.zeros(len(x), bool)
     for r in spec.clamps:
         fixed |= np.all((x >= np.asarray(r.lo)) & (x <= np.asarray(r.hi)), axis=1)

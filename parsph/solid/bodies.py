@@ -5,14 +5,17 @@ the kernels run on compact arrays gathered from the store: the rank's owned part
 body first, then its ghosts. At every neighbour-list build the reference neighbourhood (all
 j of the same body with |X_i - X_j| < 2h) is rebuilt from the reference positions X of owned
 and ghost particles, each row sorted by global id, and L_i, A_i^-1 are recomputed: the same
-numbers in the same order on any rank count, so nothing per-reference has to be stored or sent.
+numbers in the same order on any rank count, so nothing per-reference has to be checkpointed.
+The ghosts' own correction data (use2, L, G) arrive from their owners by halo refresh, and the
+per-pair table of pairs.py (corrected gradients from both sides, kernel weights) is built from
+them; the per-step kernels are the two fused loops of pairs.py.
 A particle must see all its reference neighbours (counted at the start, field ``nref``); a
 missing one means the body deformed beyond the ghost layer, which stops the run with a message.
 
 Rates of one evaluation (module docstrings of tlsph, materials and stabilisation give the
-equations):
-  pass 1 (owned): F, PK1 P, stress moment Q, hourglass error, alpha (constant or DHGC),
-                  RS prefactor B and current density; then the ghosts receive F, Q, alpha, rsB, rho
+equations; pairs.py evaluates them in two fused loops):
+  pass 1 (owned): F, PK1 P, hourglass error, alpha (constant or DHGC), RS prefactor B and
+                  current density rhos; then the ghosts receive F, P, alpha, rsB, rhos
   pass 2 (owned): a = PK1 term + hourglass control + RS + g; clamped particles get a = 0.
 
 RS signal speed: VALIDATION.md writes c0 without saying which wave speed. We use the p-wave
@@ -30,9 +33,9 @@ import math
 import numpy as np
 
 from parsph.particles.fields import SOLID
-from parsph.solid import materials, stabilisation, tlsph
+from parsph.solid import materials, pairs, stabilisation, tlsph
 
-SOLID_HALO_FIELDS = ("F", "Q", "alpha", "rsB", "rho")
+SOLID_HALO_FIELDS = ("F", "pk1", "alpha", "rsB", "rhos")
 
 
 class Body:
@@ -50,6 +53,8 @@ class Body:
         self.key = None  # (owned count, gids of the compact arrays) the reference data belong to
         self.idx = np.zeros(0, np.int64)
         self.n_own = 0
+        self.pairs = None  # pairs.PairTable of the compact arrays
+        self.rho0a = None
 
     def describe(self) -> str:
         hg = {"none": "no hourglass control", "constant": f"hourglass alpha = {self.hg_alpha:g}",
@@ -87,12 +92,13 @@ class Bodies:
         return bool(self.list)
 
     def rebuild(self, store, comm, halo) -> None:
-        """Compact index sets and reference data of every body (owned first, then ghosts)."""
+        """Compact index sets, reference data and pair tables of every body (owned first, then ghosts)."""
         pt, body = store.ptype, store.body
         n_own = store.n_owned
         missing = 0
         fb = 0
         gid = store.gid
+        changed = []
         for b in self.list:
             sel = (pt == SOLID) & (body == b.index)
             own = np.flatnonzero(sel[:n_own])
@@ -112,13 +118,28 @@ class Bodies:
                 b.ref = tlsph.setup_reference(X, store.V0[b.idx], self.h, self.dp, start=start, nbr=nbr,
                                               scheme=b.gradient)
                 b.key = key
+                b.rho0a = np.full(len(b.idx), b.rho0)  # per-particle parameters of the fused kernels
+                b.lama = np.full(len(b.idx), b.lam)
+                b.mua = np.full(len(b.idx), b.mu)
+                changed.append(b)
+            own = b.idx[: b.n_own]
             store.use2[own] = b.ref.use2[: b.n_own]
+            store.Lref[own] = b.ref.L[: b.n_own]
+            nb = b.ref.G.shape[2]
+            if nb:
+                store.Gref[own, :, :nb] = b.ref.G[: b.n_own]
             fb += b.ref.n_fallback
-        # the momentum equation picks each neighbour's form (F2nd or F1st) by its use2: ghosts
-        # get their owner's decision
-        halo.refresh(store, ("use2",), SOLID)
+        # the pair table needs each neighbour's own correction data (use2, L, G): ghosts get their owner's
+        halo.refresh(store, ("use2", "Lref", "Gref"), SOLID)
         for b in self.list:
-            b.ref.use2[b.n_own:] = store.use2[b.idx[b.n_own:]] != 0
+            gh = b.idx[b.n_own:]
+            b.ref.use2[b.n_own:] = store.use2[gh] != 0
+            b.ref.L[b.n_own:] = store.Lref[gh]
+            nb = b.ref.G.shape[2]
+            if nb:
+                b.ref.G[b.n_own:] = store.Gref[gh, :, :nb]
+            if b in changed or len(gh):
+                b.pairs = pairs.build_table(b.ref)
         if comm.any(missing > 0):
             raise RuntimeError("a structure particle lost reference neighbours: the body deformed or moved "
                                "beyond the ghost layer (one neighbour-list radius) of its slab; use fewer ranks "
@@ -126,58 +147,57 @@ class Bodies:
         self.n_fallback = comm.allreduce_sum(fb)
 
     def first_pass(self, store, push_history: bool) -> None:
-        """F, P, Q, hourglass error and alpha, RS prefactor for the owned particles of every body."""
+        """F, P, hourglass error and alpha, RS prefactor and density of the owned particles (pairs.first_all)."""
         for b in self.list:
             if b.n_own == 0:
                 continue
             own = b.idx[: b.n_own]
+            n = b.n_own
+            t, ref = b.pairs, b.ref
             x = np.ascontiguousarray(store.x[b.idx])
-            F = tlsph.deformation_gradient(x, b.ref)
-            P, S = materials.stress(F, b.lam, b.mu, b.model)
-            Q = tlsph.stress_moment(P, b.ref)
+            F = np.empty((n, self.dim, self.dim))
+            S = np.empty_like(F)
+            P = np.empty_like(F)
+            err = np.empty(n)
+            B = np.empty_like(F)
+            rho = np.empty(n)
+            small = n < pairs.SERIAL_BELOW
+            (pairs.first_all_serial if small else pairs.first_all)(x, ref.start, ref.nbr, t.gi, t.q, t.we, t.den, b.lama, b.mua, b.model, b.rho0a,
+                            F, S, P, err, B, rho)
             store.F[own] = F
-            store.Q[own] = 0.0
-            store.Q[own, :, : Q.shape[2]] = Q
-            err = tlsph.hourglass_error(x, np.ascontiguousarray(store.F[b.idx]), b.ref)
+            store.pk1[own] = P
             store.herr[own] = err
             if b.hg_kind == "constant":
                 store.alpha[own] = b.hg_alpha
             elif b.hg_kind == "dynamic":
                 hist = np.ascontiguousarray(store.hghist[own].T)
-                alpha = np.empty(b.n_own)
-                stabilisation._dhgc_all(err, hist, self.dhgc_k, stabilisation.DHGC_ALPHA_MIN,
+                alpha = np.empty(n)
+                (stabilisation._dhgc_all_serial if small else stabilisation._dhgc_all)(err, hist, self.dhgc_k, stabilisation.DHGC_ALPHA_MIN,
                                         stabilisation.DHGC_ALPHA_MAX, stabilisation.DHGC_E_FLOOR, push_history, alpha)
                 store.hghist[own] = hist.T
                 store.alpha[own] = alpha
             else:
                 store.alpha[own] = 0.0
-            B, rho = stabilisation.rs_prepare(F, b.rho0)
             store.rsB[own] = B
-            store.rho[own] = rho
+            store.rhos[own] = rho
         if push_history:
             self.dhgc_k += 1
 
     def second_pass(self, store) -> None:
-        """Accelerations of the owned particles of every body (ghost F, Q, alpha, rsB, rho are current)."""
+        """Accelerations of the owned particles (ghost F, P, alpha, rsB, rhos are current; pairs.second_all)."""
         for b in self.list:
             if b.n_own == 0:
                 continue
             own = b.idx[: b.n_own]
-            nq = max(self.dim, b.ref.G.shape[2])
-            Q = np.ascontiguousarray(store.Q[b.idx][:, :, :nq])
+            t, ref = b.pairs, b.ref
+            g = lambda name: np.ascontiguousarray(store.arrays[name][b.idx])  # noqa: E731
             fixed = store.fixed[b.idx].astype(np.bool_)
-            a = tlsph.pk1_acceleration(Q, b.ref, b.rho0, fixed)
-            if b.hg_kind != "none" or b.riemann:
-                x = np.ascontiguousarray(store.x[b.idx])  # gathered once for both terms
-                F = np.ascontiguousarray(store.F[b.idx])
-            if b.hg_kind != "none":
-                a += stabilisation.hourglass_acceleration(x, F, b.ref, np.ascontiguousarray(store.alpha[b.idx]),
-                                                          b.E, b.rho0, fixed)
-            if b.riemann:
-                a += stabilisation.rs_acceleration(x, np.ascontiguousarray(store.v[b.idx]), F, b.ref, b.rho0, b.c_p,
-                                                   fixed=fixed, B=np.ascontiguousarray(store.rsB[b.idx]),
-                                                   rho=np.ascontiguousarray(store.rho[b.idx]))
+            a = np.empty((b.n_own, self.dim))
+            (pairs.second_all_serial if b.n_own < pairs.SERIAL_BELOW else pairs.second_all)(g("x"), g("v"), ref.start, ref.nbr, t.gi, t.gj, t.q, t.wh, t.fr, g("pk1"), g("F"),
+                             g("alpha"), g("rsB"), g("rhos"), b.rho0, b.E, b.c_p, b.hg_kind != "none", b.riemann,
+                             fixed, a)
             a += self.gvec
+            a += store.afsi[own]  # the fluid's force (zero without fluid)
             a[fixed[: b.n_own]] = 0.0
             store.a[own] = a
 

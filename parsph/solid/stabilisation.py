@@ -83,7 +83,7 @@ import math
 import numba
 import numpy as np
 
-from parsph.backend import CPU_JIT, PARALLEL_JIT
+from parsph.backend import CPU_JIT, JIT_FLAGS, PARALLEL_JIT
 from parsph.solid import tlsph
 from parsph.solid.materials import per_particle
 from parsph.sph import smoothing
@@ -298,6 +298,9 @@ def _hourglass_all(x, X, V0, rho0, start, nbr, h, a_d, F, alpha, Ey, fixed, acc)
 def _dhgc_all(err, hist, k, alpha_min, alpha_max, e_floor, push, alpha):
     for i in numba.prange(err.shape[0]):
         _dhgc_one(i, err, hist, k, alpha_min, alpha_max, e_floor, push, alpha)
+
+
+_dhgc_all_serial = numba.njit(**JIT_FLAGS)(_dhgc_all.py_func)
 
 
 @PARALLEL_JIT

@@ -4,6 +4,8 @@
     parsph-post xdmf DIR
     parsph-post probe DIR --field p [--set fluid] (--point X Y [Z] ... | --line X0 Y0 X1 Y1 --n 50) [--out probe.csv]
     parsph-post plot DIR [--out DIR/plots]
+    parsph-post fields DIR [DIR ...] [--field vonmises] [--times T ...] [--set solid] [--scale row|all]
+                       [--limits LO HI] [--label TEXT ...] [--cmap viridis] [--out DIR1/plots/fields_<field>.png]
     parsph-post report DIR
     parsph-post compare DIR1|FILE1 DIR2|FILE2 [--rtol R] [--atol A] [--snapshot K | --time T | --checkpoint] [--strict-fields]
     parsph-post merge FILE_OR_DIR [--out PATH | --in-place]
@@ -111,6 +113,29 @@ def _cmd_plot(args) -> int:
     return 2 if errors else 0
 
 
+def _cmd_fields(args) -> int:
+    """Field images of several runs side by side, one row per time; print the PNG path."""
+    from pathlib import Path
+
+    from .fields import field_figure
+    from .plots import safe_name
+
+    runs = [Run(d) for d in args.dirs]
+    out = Path(args.out) if args.out else runs[0].path / "plots" / f"fields_{safe_name(args.field)}.png"
+    if out.is_dir():
+        out = out / f"fields_{safe_name(args.field)}.png"
+    fig = field_figure(runs, out, spec=args.field, times=args.times, set_name=args.set, scale=args.scale,
+                       titles=args.label, cmap=args.cmap, limits=args.limits)
+    for w in fig.warnings:
+        print(f"parsph-post: warning: {w}", file=sys.stderr)
+    for row in fig.rows:
+        chosen = ", ".join(f"{Path(p.run).name} t = {p.time:.6g} s" for p in row.panels)
+        print(f"t = {row.requested:.6g} s: {chosen}; colour scale {row.vmin:.6g} .. {row.vmax:.6g} "
+              f"{fig.unit if fig.unit not in ('', '1') else ''}".rstrip(), file=sys.stderr)
+    print(fig.path)
+    return 0
+
+
 def _cmd_report(args) -> int:
     """Evaluate report.criteria, print the table, write DIR/report.json."""
     from .report import build_report, format_table, write_report
@@ -212,6 +237,24 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("dir", metavar="DIR")
     s.add_argument("--out", help="output folder (default DIR/plots)")
     s.set_defaults(func=_cmd_plot)
+
+    s = sub.add_parser("fields", help="PNG of a particle field of several runs side by side, one row per time")
+    s.add_argument("dirs", nargs="+", metavar="DIR", help="run directories, one column each")
+    s.add_argument("--field", default="vonmises",
+                   help="scalar dataset (vonmises, p, herr ...), a component (stress_xy, stress[0,1], v_y, v[1]) "
+                        "or a vector magnitude (v_mag, |v|); default vonmises")
+    s.add_argument("--times", nargs="+", type=float, metavar="T",
+                   help="times [s], one row each: the nearest snapshot of each run "
+                        "(default: the last snapshot time of the run that ends first)")
+    s.add_argument("--set", default="solid", help="particle set (default solid)")
+    s.add_argument("--scale", choices=("row", "all"), default="row",
+                   help="row: one colour scale per time over all runs (default); all: one for the figure")
+    s.add_argument("--limits", nargs=2, type=float, metavar=("LO", "HI"), help="fixed colour limits")
+    s.add_argument("--label", nargs="+", metavar="TEXT",
+                   help="column titles, one per run (default: case name and structure model)")
+    s.add_argument("--cmap", default="viridis", help="matplotlib colour map (default viridis)")
+    s.add_argument("--out", help="PNG file or folder (default DIR1/plots/fields_<field>.png)")
+    s.set_defaults(func=_cmd_fields)
 
     s = sub.add_parser("report", help="evaluate report.criteria, write DIR/report.json")
     s.add_argument("dir", metavar="DIR")

@@ -45,9 +45,12 @@ class Result:
 
 @dataclass
 class Kind:
-    """A criterion kind: its function and parameters ``{name: (default or _REQUIRED, checker)}``."""
+    """A criterion kind: its function, parameters ``{name: (default or _REQUIRED, checker)}`` and
+    an optional ``validate(params)`` that checks parameters against each other (after every
+    parameter passed its own checker) and raises ``ValueError(message)``."""
     fn: Callable
     params: dict[str, tuple[Any, Callable]]
+    validate: Callable | None = None
 
 
 KINDS: dict[str, Kind] = {}
@@ -130,10 +133,11 @@ def _at(v):
         raise ValueError(f"expected 'last' or a time in seconds, got {v!r}") from None
 
 
-def criterion(kind: str, **params):
-    """Register ``fn`` as criterion kind ``kind`` with parameters ``name=(default, checker)``."""
+def criterion(kind: str, *, validate: Callable | None = None, **params):
+    """Register ``fn`` as criterion kind ``kind`` with parameters ``name=(default, checker)``;
+    ``validate(params)``, if given, checks the checked parameters together (raises ValueError)."""
     def deco(fn):
-        KINDS[kind] = Kind(fn, params)
+        KINDS[kind] = Kind(fn, params, validate)
         return fn
     return deco
 
@@ -178,7 +182,7 @@ def check_criteria(entries) -> list[dict]:
             errors.append(f"{label}: unknown kind {kind!r} (known: {', '.join(sorted(KINDS))})")
             continue
         spec = KINDS[kind].params
-        params = {}
+        params, n_errors = {}, len(errors)
         for key in e:
             if key not in COMMON_KEYS and key not in spec:
                 errors.append(f"{label}: unknown parameter {key!r} for kind {kind} "
@@ -195,6 +199,11 @@ def check_criteria(entries) -> list[dict]:
                 params[key] = checker(raw)
             except ValueError as exc:
                 errors.append(f"{label}: {key}: {exc}")
+        if KINDS[kind].validate is not None and len(errors) == n_errors:
+            try:
+                KINDS[kind].validate(params)
+            except ValueError as exc:
+                errors.append(f"{label}: {exc}")
         out.append({"name": name, "kind": kind, "informational": info is True, "params": params})
     if errors:
         raise PostError("invalid report criteria:\n  " + "\n  ".join(errors))
@@ -964,6 +973,38 @@ def amplitude_decay(run: Run, p: dict, *, series: bool = False) -> Result:
     return Result(value, p["tolerance"], passed, detail, s)
 
 
+def _other_run_path(run: Run, p: dict) -> tuple[Path, Path, str]:
+    """``(path, shown, how)`` of the other run of a comparison criterion (parameters ``other``
+    and ``command``): ``other`` as given when absolute, else relative to this run's directory;
+    ``shown`` is the normalised path for messages; ``how`` says how to make the other run."""
+    other_path = Path(p["other"]).expanduser()
+    if not other_path.is_absolute():
+        other_path = run.path / other_path
+    shown = Path(os.path.normpath(other_path))  # run/../orig -> orig, for the messages only
+    how = (f"make it first with: {p['command']}" if p["command"] else
+           f"make it first with `parsph run <case file> --out {shown}` and the comparison settings "
+           f"(the criterion's parameter 'command' can name the exact command)")
+    return other_path, shown, how
+
+
+def _other_column(other: Run, col: str):
+    """``(state, status dict, time, column)`` of the other run; time and column are None when it
+    has no diagnostics.csv (or, for a failed run only, an unreadable one)."""
+    state, st = None, {}
+    if other.status_path.is_file():
+        st = other.status()
+        state = st.get("state")
+    t2 = q2 = None
+    if other.diagnostics_path.is_file():
+        try:
+            t2, d2 = _diag(other, [col])
+            q2 = d2[col]
+        except PostError:
+            if state != "failed":
+                raise
+    return state, st, t2, q2
+
+
 @criterion("ratio_to_run", other=(_REQUIRED, _string), column=(_REQUIRED, _string), min_ratio=(_REQUIRED, _positive),
            command=(None, _optional_string))
 def ratio_to_run(run: Run, p: dict, *, series: bool = False) -> Result:
@@ -986,13 +1027,7 @@ def ratio_to_run(run: Run, p: dict, *, series: bool = False) -> Result:
     Series (plot): the column of both runs against time.
     """
     col = p["column"]
-    other_path = Path(p["other"]).expanduser()
-    if not other_path.is_absolute():
-        other_path = run.path / other_path
-    shown = Path(os.path.normpath(other_path))  # run/../orig -> orig, for the messages only
-    how = (f"make it first with: {p['command']}" if p["command"] else
-           f"make it first with `parsph run <case file> --out {shown}` and the comparison settings "
-           f"(the criterion's parameter 'command' can name the exact command)")
+    other_path, shown, how = _other_run_path(run, p)
     if not other_path.is_dir():
         raise PostError(f"ratio_to_run: the other run {shown} does not exist; {how}")
     try:
@@ -1002,18 +1037,7 @@ def ratio_to_run(run: Run, p: dict, *, series: bool = False) -> Result:
     t, d = _diag(run, [col])
     mine = d[col]
     mine_max = float(np.max(mine)) if np.all(np.isfinite(mine)) else math.nan
-    state, st = None, {}
-    if other.status_path.is_file():
-        st = other.status()
-        state = st.get("state")
-    t2 = q2 = None
-    if other.diagnostics_path.is_file():
-        try:
-            t2, d2 = _diag(other, [col])
-            q2 = d2[col]
-        except PostError:
-            if state != "failed":
-                raise
+    state, st, t2, q2 = _other_column(other, col)
     s = None
     if series:
         lines = [Line(f"this run ({run.path.name})", t, mine)]
@@ -1048,4 +1072,698 @@ def ratio_to_run(run: Run, p: dict, *, series: bool = False) -> Result:
     passed = bool(value >= p["min_ratio"])
     detail = (f"max {col}: other run {other_max:.6g} ({shown}{note}) vs this run {mine_max:.6g}: "
               f"ratio {value:.4g} (min_ratio {p['min_ratio']:g})")
+    return Result(value, p["min_ratio"], passed, detail, s)
+
+
+# ======================================================================= fluid–structure kinds
+# Criteria for the fluid–structure validation cases (VALIDATION.md cases 3, 4 and 5), on
+# diagnostics.csv: probe displacements (tip_x, mid_y ...), the coupling force (fsi_force_x ...),
+# the smallest fluid–structure distance, the RMS velocity divergence ... Where a kind has
+# ``displacement: true`` it works on ``d = q - q(first row)`` like the structure kinds above.
+
+
+class _Unmeasured(Exception):
+    """The quantity cannot be measured on this series: the criterion fails with this message."""
+
+
+def _bool(v):
+    if not isinstance(v, bool):
+        raise ValueError(f"expected true or false, got {v!r}")
+    return v
+
+
+def _nonzero(v):
+    v = _number(v)
+    if v == 0:
+        raise ValueError("expected a non-zero number (the tolerance is relative to it), got 0")
+    return v
+
+
+def _sign(v):
+    if isinstance(v, str) and v.strip() in ("+1", "-1"):
+        v = int(v)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or v not in (1, -1):
+        raise ValueError(f"expected +1 (positive) or -1 (negative), got {v!r}")
+    return int(v)
+
+
+def _time_window(v):
+    """``t0``, ``[t0]`` or ``[t0, t1]`` (t1 may be null: the end of the series) -> ``[t0, t1 or None]``."""
+    try:
+        if isinstance(v, (list, tuple)) and len(v) in (1, 2):
+            t0 = _number(v[0])
+            t1 = None if len(v) == 1 or v[1] is None else _number(v[1])
+        else:
+            t0, t1 = _number(v), None
+    except ValueError:
+        raise ValueError(f"expected a start time t0 [s], [t0] or [t0, t1], got {v!r}") from None
+    if t1 is not None and not t0 < t1:
+        raise ValueError(f"expected [t0, t1] with t0 < t1, got {v!r}")
+    return [t0, t1]
+
+
+def _optional_time_window(v):
+    return None if v is None else _time_window(v)
+
+
+def _choice(*names):
+    def check(v):
+        if v not in names:
+            raise ValueError(f"expected one of {', '.join(names)}, got {v!r}")
+        return v
+    return check
+
+
+def _cycles(v):
+    if not isinstance(v, (list, tuple)) or len(v) != 2:
+        raise ValueError(f"expected [first, last] cycle numbers (from 1), got {v!r}")
+    a, b = (_count(c) for c in v)
+    if a > b:
+        raise ValueError(f"expected [first, last] with first <= last, got {v!r}")
+    return [a, b]
+
+
+def _optional_cycles(v):
+    return None if v is None else _cycles(v)
+
+
+def _signal(run: Run, column: str, displacement: bool):
+    """``(time, signal, label)``: the column, or ``d = q - q(first row)`` when ``displacement``."""
+    t, q, dd = _displacement(run, column)
+    if displacement:
+        return t, dd, f"d = {column} - {column}(t0)"
+    return t, q, column
+
+
+def _increasing(run: Run, t: np.ndarray):
+    if t.size > 1 and not np.all(np.diff(t) > 0):
+        k = int(np.argmax(~(np.diff(t) > 0)))
+        raise PostError(f"{run.diagnostics_path}: the time column is not increasing "
+                        f"(row {k + 2}: t = {t[k + 1]:.9g} s after t = {t[k]:.9g} s)")
+
+
+def _span(t: np.ndarray, t0: float | None, t1: float | None, what: str) -> tuple[float, float]:
+    """The part ``[ta, tb]`` of the window ``[t0, t1]`` (None: the first / last row) that the rows
+    cover. A window end beyond the rows by more than one median row spacing is not covered
+    (``_Unmeasured``); within that, the window is clipped to the rows."""
+    if t.size < 2:
+        raise _Unmeasured(f"{t.size} diagnostics row(s): {what} needs at least two")
+    gap = float(np.median(np.diff(t)))
+    lo = float(t[0]) if t0 is None else t0
+    hi = float(t[-1]) if t1 is None else t1
+    cover = f"the diagnostics rows cover t = {t[0]:.6g}..{t[-1]:.6g} s"
+    if lo < t[0] - gap:
+        raise _Unmeasured(f"{what}: the window starts at t = {lo:.6g} s, before the series ({cover})")
+    if hi > t[-1] + gap:
+        raise _Unmeasured(f"{what}: the series ends before the window end t = {hi:.6g} s ({cover}); run longer")
+    ta, tb = max(lo, float(t[0])), min(hi, float(t[-1]))
+    if not tb > ta:
+        raise _Unmeasured(f"{what}: the window t = {lo:.6g}..{hi:.6g} s is empty ({cover})")
+    return ta, tb
+
+
+def _window_rows(t: np.ndarray, y: np.ndarray, ta: float, tb: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """``(tw, yw, n)``: the rows strictly inside ``(ta, tb)`` (``n`` of them) with values
+    interpolated linearly at ``ta`` and ``tb`` added at the ends."""
+    inner = (t > ta) & (t < tb)
+    tw = np.concatenate([[ta], t[inner], [tb]])
+    yw = np.concatenate([[np.interp(ta, t, y)], y[inner], [np.interp(tb, t, y)]])
+    return tw, yw, int(inner.sum())
+
+
+def _time_mean(tw: np.ndarray, yw: np.ndarray) -> float:
+    """Time-weighted (trapezoid) mean of the samples ``yw`` at times ``tw``."""
+    return float(np.sum(0.5 * (yw[1:] + yw[:-1]) * np.diff(tw)) / (tw[-1] - tw[0]))
+
+
+def _pct(x: float) -> str:
+    return f"{x:+.2%}".replace("%", " %")
+
+
+@criterion("time_average", column=(_REQUIRED, _string), window=(_REQUIRED, _time_window),
+           target=(_REQUIRED, _nonzero), tolerance=(_REQUIRED, _nonneg), displacement=(True, _bool))
+def time_average(run: Run, p: dict, *, series: bool = False) -> Result:
+    """Time average of a diagnostics column (e.g. a mid-span deflection) against theory.
+
+    ``d = q - q(first row)`` (``displacement: true``, the default) or ``d = q``. Value: the
+    time-weighted mean of d over the window, ``integral of d dt / (t1 - t0)`` by the trapezoid
+    rule over the rows inside the window, with d interpolated linearly at its two ends (so rows
+    need not be evenly spaced). Target ``target``. Passed if
+    ``|value - target| <= tolerance * |target|``. A window the rows do not cover (an end
+    beyond the series by more than one median row spacing; within that it is clipped to the
+    rows) or a non-finite d in it fails with an explanation.
+
+    Parameters:
+      column        diagnostics column (required), e.g. mid_y
+      window        [t0, t1] [s], or [t0] / t0 for t0 to the end of the series (required),
+                    e.g. [0.5, 1.0]: the last half of a 1 s run
+      target        expected mean (required, non-zero), e.g. -6.85e-5 [m]
+      tolerance     relative tolerance, e.g. 0.05 (required)
+      displacement  true (default): average q - q(first row); false: average q itself
+    Series (plot): d against time, its mean over the window and the target.
+    """
+    col, target = p["column"], p["target"]
+    t, y, label = _signal(run, col, p["displacement"])
+    _increasing(run, t)
+    s = None
+    if series:
+        s = Series(title=f"time average of {col}", xlabel="time [s]", ylabel=label, lines=[Line(label, t, y)],
+                   hlines=[(target, "target")])
+    try:
+        ta, tb = _span(t, *p["window"], "a time average")
+    except _Unmeasured as exc:
+        return Result(None, target, False, f"{col}: {exc}", s)
+    tw, yw, n = _window_rows(t, y, ta, tb)
+    if not np.all(np.isfinite(yw)):
+        return Result(None, target, False, f"{label}: {_first_bad(tw, yw)} in the window t = {ta:.6g}..{tb:.6g} s", s)
+    value = _time_mean(tw, yw)
+    err = value / target - 1.0
+    passed = bool(abs(value - target) <= p["tolerance"] * abs(target))
+    if s is not None:
+        s.lines.append(Line(f"mean over {ta:.6g}..{tb:.6g} s", np.array([ta, tb]), np.array([value, value])))
+    clipped = "" if (p["window"][1] is None or tb >= p["window"][1]) else " (window clipped to the last row)"
+    detail = (f"mean {label} = {value:.6g} over t = {ta:.6g}..{tb:.6g} s{clipped} ({n} rows inside, time-weighted) "
+              f"vs target {target:.6g} ({_pct(err)}: value/target - 1; tolerance {p['tolerance']:.2%})")
+    return Result(value, target, passed, detail, s)
+
+
+@criterion("drift", column=(_REQUIRED, _string), interval=(_REQUIRED, _positive), tolerance=(_REQUIRED, _nonneg),
+           displacement=(True, _bool))
+def drift(run: Run, p: dict, *, series: bool = False) -> Result:
+    """No drift at the end of a run: a column (e.g. a deflection) has settled.
+
+    ``d = q - q(first row)`` (``displacement: true``, the default) or ``d = q``. ``t_end`` is
+    the last row; ``d(t_end - interval)`` is interpolated linearly between rows. Value: the
+    relative change ``|d(t_end) - d(t_end - interval)| / |d(t_end)|`` (inf when d(t_end) = 0 and
+    d changed, nan when both are 0). Target ``tolerance``. Passed if ``value < tolerance``. A
+    series shorter than ``interval`` or a non-finite d in the last interval fails.
+
+    Parameters:
+      column        diagnostics column (required), e.g. mid_y
+      interval      time before the end the last value is compared with [s] (required), e.g. 0.1
+      tolerance     largest relative change, e.g. 0.02 (required)
+      displacement  true (default): use q - q(first row); false: q itself
+    Series (plot): d against time and the two values compared.
+    """
+    col, tol = p["column"], p["tolerance"]
+    t, y, label = _signal(run, col, p["displacement"])
+    _increasing(run, t)
+    te = float(t[-1])
+    tb = te - p["interval"]
+    s = None
+    if series:
+        s = Series(title=f"drift of {col} over the last {p['interval']:g} s", xlabel="time [s]", ylabel=label,
+                   lines=[Line(label, t, y)])
+    if tb < t[0]:
+        return Result(None, tol, False, f"{col}: the series (t = {t[0]:.6g}..{te:.6g} s) is shorter than "
+                                        f"interval = {p['interval']:g} s: no drift measured", s)
+    k = max(int(np.searchsorted(t, tb, side="right")) - 1, 0)
+    if not np.all(np.isfinite(y[k:])):
+        return Result(None, tol, False, f"{label}: {_first_bad(t[k:], y[k:])} in the last {p['interval']:g} s", s)
+    ye, yb = float(y[-1]), float(np.interp(tb, t, y))
+    change = abs(ye - yb)
+    if ye == 0.0:
+        value = math.inf if change > 0 else math.nan
+    else:
+        value = change / abs(ye)
+    passed = bool(value < tol)
+    if s is not None:
+        s.lines.append(Line("compared", np.array([tb, te]), np.array([yb, ye]), "points"))
+    rel = f"{value:.3%} of |d(t_end)|" if math.isfinite(value) else f"relative change undefined ({label} is 0 at t_end)"
+    detail = (f"{label}: {ye:.6g} at t_end = {te:.6g} s, {yb:.6g} at t_end - {p['interval']:g} s = {tb:.6g} s "
+              f"(interpolated): change {change:.3g}, {rel} (tolerance {tol:.2%})")
+    return Result(value, tol, passed, detail, s)
+
+
+def _sine_fit(t: np.ndarray, y: np.ndarray, harmonics: int):
+    """Dominant frequency of ``y(t)`` (rows in a window): ``(f, f_fft, amplitude, model)``.
+
+    1. ``y`` is resampled linearly onto ``n = max(rows, 64)`` evenly spaced times over the window
+       ``T = t[-1] - t[0]``; ``s = (t - t[0]) / T``; weights ``w = Hann(s) = sin^2(pi s)``.
+    2. Coarse: the w-weighted least-squares line ``c0 + c1 s`` is removed, the residual times w is
+       Fourier transformed zero-padded to >= 16 n points; ``f_fft`` = the largest peak with
+       ``f >= 1/T`` (at least one cycle in the window), to about 1/(32 T).
+    3. Fine: ``f`` minimises the w-weighted least-squares residual of
+       ``c0 + c1 s + sum_k=1..harmonics (a_k cos 2 pi k f t + b_k sin 2 pi k f t)`` (linear in
+       c, a, b for each f), on 21 points over ``f_fft +- 1/(4T)`` and then by golden section to
+       1e-9 f.
+    A sinusoid with up to ``harmonics`` harmonics on a linear trend is fitted exactly (the
+    result is exact to round-off, whatever the window length); the Hann weight makes what is
+    not modelled (noise, transients, other modes) leak little into the fit.
+    """
+    T = float(t[-1] - t[0])
+    n = max(t.size, 64)
+    s = np.linspace(0.0, 1.0, n)
+    yu = np.interp(t[0] + s * T, t, y)
+    w = np.sin(np.pi * s) ** 2
+    sw = np.sqrt(w)
+    trend = np.stack([np.ones(n), s], axis=1)
+    c = np.linalg.lstsq(trend * sw[:, None], yu * sw, rcond=None)[0]
+    r = (yu - trend @ c) * w
+    if not np.any(np.abs(r) > 1e-12 * float(np.max(np.abs(yu)))):
+        raise _Unmeasured("no oscillation in the window (the signal is a straight line)")
+    nfft = 1 << int(math.ceil(math.log2(16 * n)))
+    F = np.abs(np.fft.rfft(r, nfft))
+    f = np.fft.rfftfreq(nfft, d=T / (n - 1))
+    ok = np.flatnonzero((f >= 1.0 / T) & (f > 0))
+    if ok.size == 0:
+        raise _Unmeasured(f"the window T = {T:.6g} s holds no frequency >= 1/T below the Nyquist frequency")
+    f_fft = float(f[ok[np.argmax(F[ok])]])
+    yw = yu * sw
+
+    def design(fr):
+        cols = [trend]
+        for k in range(1, harmonics + 1):
+            ph = 2 * np.pi * k * fr * T * s
+            cols.append(np.stack([np.cos(ph), np.sin(ph)], axis=1))
+        return np.concatenate(cols, axis=1)
+
+    def residual(fr):
+        A = design(fr) * sw[:, None]
+        coef = np.linalg.lstsq(A, yw, rcond=None)[0]
+        e = yw - A @ coef
+        return float(e @ e)
+
+    grid = np.linspace(f_fft - 0.25 / T, f_fft + 0.25 / T, 21)
+    grid = grid[grid > 0]
+    j = int(np.argmin([residual(x) for x in grid]))
+    step = 0.025 / T
+    a, b = max(grid[j] - step, 0.5 * grid[j]), grid[j] + step
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    x1, x2 = b - g * (b - a), a + g * (b - a)
+    e1, e2 = residual(x1), residual(x2)
+    while b - a > 1e-9 * f_fft:
+        if e1 < e2:
+            b, x2, e2 = x2, x1, e1
+            x1 = b - g * (b - a)
+            e1 = residual(x1)
+        else:
+            a, x1, e1 = x1, x2, e2
+            x2 = a + g * (b - a)
+            e2 = residual(x2)
+    fr = 0.5 * (a + b)
+    coef = np.linalg.lstsq(design(fr) * sw[:, None], yw, rcond=None)[0]
+    amp = float(math.hypot(coef[2], coef[3]))
+    model = (t[0] + s * T, design(fr) @ coef)
+    return fr, f_fft, amp, model
+
+
+@criterion("dominant_frequency", column=(_REQUIRED, _string), frequency=(_REQUIRED, _positive),
+           tolerance=(_REQUIRED, _nonneg), t_min=(None, _optional_number), t_max=(None, _optional_number),
+           harmonics=(3, _count),
+           validate=lambda p: _ordered(p, "t_min", "t_max"))
+def dominant_frequency(run: Run, p: dict, *, series: bool = False) -> Result:
+    """Dominant frequency of an oscillating column (e.g. a plate-tip displacement) against a target.
+
+    The rows with ``t_min <= time <= t_max`` (window T long) of the column; its mean and linear
+    trend are removed (so ``d = q - q(first row)`` gives the same result). Method (numpy only):
+    the peak of a Hann-windowed FFT zero-padded 16x (``f >= 1/T`` only: at least one cycle in
+    the window) is refined by a Hann-weighted least-squares fit of a sinusoid with its first
+    ``harmonics`` harmonics plus a straight line, the frequency being the one that minimises the
+    fit residual (golden section to 1e-9 relative). A plain FFT resolves only 1/T (0.29 Hz over
+    3.5 s); this fit is exact to round-off for a sinusoid with up to ``harmonics`` harmonics on a
+    linear trend, and on a 0.82 Hz sine over 3.5 s (2.9 cycles) with 5 % noise, a 30 % second
+    harmonic, a decaying 3.6 Hz transient and a decaying offset its error was 0.01..0.16 % over
+    six noise realisations (a single-sinusoid fit, ``harmonics: 1``: 0.13..0.45 %; the tests
+    require 0.2 %). Value: that frequency [Hz]. Target ``frequency``. Passed if
+    ``|value - frequency| <= tolerance * frequency``. Fewer than 8 rows, a window the rows do
+    not cover (by more than one median row spacing) or a non-finite value fails.
+
+    Parameters:
+      column     diagnostics column (required), e.g. tip_x
+      frequency  expected frequency [Hz] (required), e.g. 0.8237 (= 1/1.214 s)
+      tolerance  relative tolerance, e.g. 0.02 (required)
+      t_min      optional: window start [s] (default: the first row), e.g. 1.5
+      t_max      optional: window end [s] (default: the last row), e.g. 5.0
+      harmonics  harmonics of the dominant frequency fitted with it (default 3: f, 2f, 3f;
+                 1: a single sinusoid)
+    Series (plot): d = column - column(t0) against time and the fitted model over the window.
+    """
+    col, F0 = p["column"], p["frequency"]
+    t, y, label = _signal(run, col, True)
+    _increasing(run, t)
+    s = None
+    if series:
+        s = _d_plot(f"dominant frequency of {col}", col, t, y)
+    try:
+        ta, tb = _span(t, p["t_min"], p["t_max"], "a frequency")
+        sel = (t >= ta) & (t <= tb)
+        tw, yw = t[sel], y[sel]
+        if tw.size < 8:
+            raise _Unmeasured(f"{tw.size} rows in t = {ta:.6g}..{tb:.6g} s: too few for a frequency (8 at least)")
+        if not np.all(np.isfinite(yw)):
+            raise _Unmeasured(f"{_first_bad(tw, yw)} in t = {ta:.6g}..{tb:.6g} s: no frequency measured")
+        value, f_fft, amp, (tm, ym) = _sine_fit(tw, yw, p["harmonics"])
+    except _Unmeasured as exc:
+        return Result(None, F0, False, f"{col}: {exc}", s)
+    T = float(tw[-1] - tw[0])
+    if s is not None:
+        s.lines.append(Line(f"fit, f = {value:.6g} Hz", tm, ym))
+    err = (value - F0) / F0
+    passed = bool(abs(value - F0) <= p["tolerance"] * F0)
+    detail = (f"dominant frequency of {col} over t = {tw[0]:.6g}..{tw[-1]:.6g} s ({tw.size} rows, "
+              f"{value * T:.3g} cycles): {value:.6g} Hz (period {1 / value:.6g} s; fitted amplitude {amp:.3g}, "
+              f"{p['harmonics']} harmonic(s); FFT peak {f_fft:.4g} Hz, resolution 1/T = {1 / T:.3g} Hz) vs "
+              f"{F0:.6g} Hz: error {_pct(err)} (tolerance {p['tolerance']:.2%})")
+    return Result(value, F0, passed, detail, s)
+
+
+def _ordered(p: dict, lo: str, hi: str):
+    if p[lo] is not None and p[hi] is not None and not p[lo] <= p[hi]:
+        raise ValueError(f"{lo} = {p[lo]:g} must not be larger than {hi} = {p[hi]:g}")
+
+
+@criterion("first_exceed", columns=(_REQUIRED, _column_list), threshold=(_REQUIRED, _positive),
+           t_lo=(_REQUIRED, _number), t_hi=(_REQUIRED, _number),
+           validate=lambda p: _ordered(p, "t_lo", "t_hi"))
+def first_exceed(run: Run, p: dict, *, series: bool = False) -> Result:
+    """First time a quantity exceeds a threshold (e.g. first fluid–plate contact) in a time range.
+
+    ``m`` = the Euclidean norm of ``columns`` per row, ``sqrt(sum of q^2)`` (|q| for one
+    column). Value: the first time m > ``threshold``, interpolated linearly between that row and
+    the row before (the first row's time if m already exceeds it there). Target
+    ``[t_lo, t_hi]``. Passed if ``t_lo <= value <= t_hi``. Never exceeding it fails with value
+    None (the detail says 'never' and gives the largest m); a non-finite m before the first
+    exceedance fails too.
+
+    Parameters:
+      columns    diagnostics column, or a list whose norm is used (required), e.g.
+                 [fsi_force_x, fsi_force_y]
+      threshold  absolute threshold, in the columns' unit (required), e.g. 1.0 [N/m]
+      t_lo       earliest allowed time [s] (required), e.g. 0.12
+      t_hi       latest allowed time [s] (required), e.g. 0.25
+    Series (plot): m against time, the threshold and the first exceedance.
+    """
+    cols, thr = p["columns"], p["threshold"]
+    label = f"|({', '.join(cols)})|" if len(cols) > 1 else f"|{cols[0]}|"
+    t, d = _diag(run, cols)
+    _increasing(run, t)
+    m = np.sqrt(np.sum([d[c] ** 2 for c in cols], axis=0))
+    target = [p["t_lo"], p["t_hi"]]
+    over = np.flatnonzero(np.isfinite(m) & (m > thr))
+    bad = np.flatnonzero(~np.isfinite(m))
+    s = None
+    if series:
+        s = Series(title=f"first time {label} > {thr:g}", xlabel="time [s]", ylabel=label,
+                   lines=[Line(label, t, m)], hlines=[(thr, "threshold")])
+    rng = f"required in t = {p['t_lo']:.6g}..{p['t_hi']:.6g} s"
+    if bad.size and (not over.size or bad[0] < over[0]):
+        return Result(None, target, False, f"{label}: {_first_bad(t, m)} before it exceeds {thr:g}; {rng}", s)
+    if not over.size:
+        fin = m[np.isfinite(m)]
+        top = f"; largest {label} = {float(np.max(fin)):.6g} at t = {float(t[np.argmax(m)]):.6g} s" if fin.size else ""
+        return Result(None, target, False,
+                      f"{label} never exceeds {thr:g} over t = {t[0]:.6g}..{t[-1]:.6g} s ({t.size} rows){top}; {rng}", s)
+    k = int(over[0])
+    if k == 0:
+        value, how = float(t[0]), "already in the first row"
+    else:
+        value = float(t[k - 1] + (t[k] - t[k - 1]) * (thr - m[k - 1]) / (m[k] - m[k - 1]))
+        how = f"interpolated between rows at t = {t[k - 1]:.6g} and {t[k]:.6g} s"
+    passed = bool(p["t_lo"] <= value <= p["t_hi"])
+    if s is not None:
+        s.lines.append(Line("first exceedance", np.array([value]), np.array([thr]), "points"))
+    where = "" if passed else (" (too early)" if value < p["t_lo"] else " (too late)")
+    detail = (f"{label} first exceeds {thr:g} at t = {value:.6g} s{where} ({how}; {label} = {m[k]:.6g} there); {rng}")
+    return Result(value, target, passed, detail, s)
+
+
+@criterion("extremum_sign", column=(_REQUIRED, _string), window=(_REQUIRED, _window), sign=(_REQUIRED, _sign),
+           displacement=(True, _bool))
+def extremum_sign(run: Run, p: dict, *, series: bool = False) -> Result:
+    """Direction of the largest excursion of a column in a time window (e.g. the plate tip moves
+    downstream during the first impact).
+
+    ``d = q - q(first row)`` (``displacement: true``, the default) or ``d = q``, over the rows
+    with ``t0 <= time <= t1``. Value: the d of largest |d| there (signed). Target ``sign``.
+    Passed if the value is non-zero with that sign. No row in the window, d = 0 throughout or a
+    non-finite d fails with an explanation.
+
+    Parameters:
+      column        diagnostics column (required), e.g. tip_x
+      window        [t0, t1] [s] (required), e.g. [0.15, 0.35]
+      sign          +1 (positive, default direction of the axis) or -1 (required)
+      displacement  true (default): use q - q(first row); false: q itself
+    Series (plot): d against time, the window and the extremum.
+    """
+    col, want = p["column"], p["sign"]
+    t0, t1 = p["window"]
+    t, y, label = _signal(run, col, p["displacement"])
+    sel = (t >= t0) & (t <= t1)
+    tw, yw = t[sel], y[sel]
+    names = {1: "positive", -1: "negative"}
+    s = None
+    if series:
+        s = Series(title=f"sign of the largest {label} in {t0:g}..{t1:g} s", xlabel="time [s]", ylabel=label,
+                   lines=[Line(label, t, y)], hlines=[(0.0, "0")])
+    if tw.size == 0:
+        return Result(None, want, False, f"{col}: no diagnostics row in t = {t0:.6g}..{t1:.6g} s "
+                                         f"(rows cover t = {t[0]:.6g}..{t[-1]:.6g} s)", s)
+    if not np.all(np.isfinite(yw)):
+        return Result(None, want, False, f"{label}: {_first_bad(tw, yw)} in t = {t0:.6g}..{t1:.6g} s", s)
+    j = int(np.argmax(np.abs(yw)))
+    value = float(yw[j])
+    got = 0 if value == 0 else (1 if value > 0 else -1)
+    passed = got == want
+    if s is not None:
+        s.lines.append(Line("largest |d|", np.array([tw[j]]), np.array([value]), "points"))
+    detail = (f"largest |{label}| in t = {t0:.6g}..{t1:.6g} s ({tw.size} rows): {label} = {value:.6g} at "
+              f"t = {tw[j]:.6g} s, {names.get(got, 'zero')} (required {names[want]}; range of {label} there "
+              f"{float(yw.min()):.6g}..{float(yw.max()):.6g})")
+    return Result(value, want, passed, detail, s)
+
+
+@criterion("column_min", column=(_REQUIRED, _string), limit=(_REQUIRED, _number))
+def column_min(run: Run, p: dict, *, series: bool = False) -> Result:
+    """Smallest value of a diagnostics column, over every row, against a limit (the mirror of
+    column_max).
+
+    Value: ``min`` of the column over all rows of diagnostics.csv (-inf when a value is not
+    finite). Target ``limit``. Passed if ``value > limit``.
+
+    Parameters:
+      column  diagnostics column (required), e.g. fsi_min_distance
+      limit   the value must stay above it (required), e.g. 0.5 dp = 0.001 [m]
+    Series (plot): the column against time, with the limit.
+    """
+    col = p["column"]
+    t, d = _diag(run, [col])
+    q = d[col]
+    if not np.all(np.isfinite(q)):
+        value, passed = -math.inf, False
+        detail = f"{col}: {_first_bad(t, q)} over {t.size} rows (limit {p['limit']:g})"
+    else:
+        w = int(np.argmin(q))
+        value = float(q[w])
+        passed = bool(value > p["limit"])
+        detail = (f"min {col} = {value:.6g} at t = {t[w]:.6g} s over {t.size} rows, t = {t[0]:.6g}..{t[-1]:.6g} s "
+                  f"(limit {p['limit']:g})")
+    s = None
+    if series:
+        s = Series(title=f"{col}", xlabel="time [s]", ylabel=col, lines=[Line(col, t, q)],
+                   hlines=[(p["limit"], "limit")])
+    return Result(value, p["limit"], passed, detail, s)
+
+
+def _extrema(t: np.ndarray, dd: np.ndarray, quantity: str, cycles) -> list[tuple[str, float, float]]:
+    """``[(label, signed d, time)]`` of the extrema compared by refinement_agreement."""
+    if not np.all(np.isfinite(dd)):
+        raise _Unmeasured(f"{_first_bad(t, dd)}")
+    lobes = _lobes(dd)
+    if not lobes:
+        raise _Unmeasured(f"d is 0 in all {t.size} rows: nothing moves")
+    if quantity == "first_peak":
+        use = [("first peak", 0)]
+    else:
+        a, b = cycles
+        use = [(f"cycle {c} {'first' if h == 0 else 'second'} extremum", 2 * (c - 1) + h)
+               for c in range(a, b + 1) for h in (0, 1)]
+    need = use[-1][1] + 1
+    complete = sum(1 for lb in lobes if lb[3])
+    if complete < need:
+        raise _Unmeasured(f"{complete} complete excursion(s) between zero crossings up to t = {t[-1]:.6g} s, "
+                          f"{need} needed: run longer")
+    out = []
+    for name, k in use:
+        amp, tp = _peak(t, dd, lobes[k])
+        out.append((name, lobes[k][2] * amp, tp))
+    return out
+
+
+@criterion("refinement_agreement", other=(_REQUIRED, _string), column=(_REQUIRED, _string),
+           quantity=(_REQUIRED, _choice("first_peak", "extrema")), cycles=(None, _optional_cycles),
+           tolerance=(_REQUIRED, _nonneg), command=(None, _optional_string),
+           validate=lambda p: _check_quantity(p))
+def refinement_agreement(run: Run, p: dict, *, series: bool = False) -> Result:
+    """Extrema of a displacement agree between this run and another (e.g. a refined) run.
+
+    In each run ``d = q - q(first row)`` is split at its zero crossings into excursions as in
+    oscillation_amplitude (hysteresis 1 % of max |d|). ``quantity: first_peak``: the extremum of
+    the first excursion (its |d| is what oscillation_amplitude measures); ``quantity: extrema``:
+    the extrema of cycles ``cycles = [a, b]`` (cycle c = excursions 2c - 1 and 2c, counted from
+    1; e.g. [2, 4] compares 6 extrema), paired one by one. The extrema are compared signed, so
+    opposite directions do not agree. Value: the largest relative difference
+    ``|d_this - d_other| / |d_other|``. Target ``tolerance``. Passed if ``value <= tolerance``.
+    A missing other run (or one without diagnostics.csv, or one that failed), or a series that
+    does not hold the extrema complete, fails with an explanation (the other-run message names
+    ``command`` when given), not an error.
+
+    Parameters:
+      other      the other run directory (required): absolute, or relative to this run's
+                 directory (e.g. ../rolling_tank_2d_fine)
+      column     diagnostics column (required), e.g. tip_x
+      quantity   first_peak or extrema (required)
+      cycles     [first, last] cycle numbers, from 1 (required with extrema only), e.g. [2, 4]
+      tolerance  largest relative difference, e.g. 0.10 (required)
+      command    optional: the command that makes the other run, quoted when it is missing
+    Series (plot): d of both runs against time and the extrema compared.
+    """
+    col, tol = p["column"], p["tolerance"]
+    other_path, shown, how = _other_run_path(run, p)
+    t, q, dd = _displacement(run, col)
+    s = None
+    if series:
+        s = _d_plot(f"{col}: this run and {shown.name}", col, t, dd)
+        s.lines[0] = Line(f"this run ({run.path.name})", t, dd)
+    try:
+        if not other_path.is_dir():
+            raise _Unmeasured(f"the other run {shown} does not exist; {how}")
+        try:
+            other = Run(other_path)
+        except PostError as exc:
+            raise _Unmeasured(f"the other run: {exc}; {how}") from None
+        state, st, t2, q2 = _other_column(other, col)
+        if state == "failed":
+            msg = f": {st.get('message')}" if st.get("message") else ""
+            raise _Unmeasured(f"the other run {shown} failed{msg}: nothing to compare with")
+        if q2 is None:
+            raise _Unmeasured(f"no diagnostics.csv in the other run {shown} (state {state!r}); {how}")
+        d2 = q2 - q2[0]
+        if s is not None:
+            s.lines.append(Line(f"other run ({shown.name})", t2, d2))
+        try:
+            mine = _extrema(t, dd, p["quantity"], p["cycles"])
+        except _Unmeasured as exc:
+            raise _Unmeasured(f"this run ({run.path.name}): d = {col} - {col}(t0): {exc}") from None
+        try:
+            theirs = _extrema(t2, d2, p["quantity"], p["cycles"])
+        except _Unmeasured as exc:
+            raise _Unmeasured(f"other run {shown}: d = {col} - {col}(t0): {exc}") from None
+    except _Unmeasured as exc:
+        return Result(None, tol, False, str(exc), s)
+    rels, parts = [], []
+    for (name, a, ta), (_, b, tb) in zip(mine, theirs):
+        r = abs(a - b) / abs(b)
+        rels.append(r)
+        parts.append(f"{name}: {a:.6g} at t = {ta:.4g} s vs {b:.6g} at t = {tb:.4g} s ({_pct((a - b) / abs(b))})")
+    if s is not None:
+        s.lines.append(Line("extrema, this run", np.array([x[2] for x in mine]), np.array([x[1] for x in mine]), "points"))
+        s.lines.append(Line("extrema, other run", np.array([x[2] for x in theirs]), np.array([x[1] for x in theirs]),
+                            "points"))
+    value = float(max(rels))
+    passed = bool(value <= tol)
+    detail = (f"d = {col} - {col}(t0), this run ({run.path.name}) vs other run ({shown}): " + "; ".join(parts)
+              + f"; largest relative difference {value:.2%} (tolerance {tol:.2%})")
+    return Result(value, tol, passed, detail, s)
+
+
+def _check_quantity(p: dict):
+    if p["quantity"] == "extrema" and p["cycles"] is None:
+        raise ValueError("quantity extrema needs the parameter 'cycles' ([first, last], e.g. [2, 4])")
+    if p["quantity"] == "first_peak" and p["cycles"] is not None:
+        raise ValueError("cycles is used with quantity extrema only (quantity is first_peak)")
+
+
+def _statistic(run: Run, t: np.ndarray, q: np.ndarray, window, statistic: str) -> tuple[float, str]:
+    """``(value, where)``: the time-weighted mean or RMS of ``q`` over ``window = [t0, t1]``."""
+    _increasing(run, t)
+    ta, tb = _span(t, *window, f"the {statistic}")
+    tw, qw, n = _window_rows(t, q, ta, tb)
+    where = f"t = {ta:.6g}..{tb:.6g} s"
+    if not np.all(np.isfinite(qw)):
+        return math.nan, where
+    value = _time_mean(tw, qw) if statistic == "mean" else math.sqrt(max(_time_mean(tw, qw * qw), 0.0))
+    return value, where
+
+
+@criterion("ratio_to_run_mean", other=(_REQUIRED, _string), column=(_REQUIRED, _string),
+           min_ratio=(_REQUIRED, _positive), statistic=("mean", _choice("mean", "rms")),
+           window=(None, _optional_time_window), command=(None, _optional_string))
+def ratio_to_run_mean(run: Run, p: dict, *, series: bool = False) -> Result:
+    """Another run of the case is at least ``min_ratio`` times worse, on a time mean or RMS
+    (e.g. the RMS velocity divergence without VEM + HPDC against the one with them).
+
+    Statistic of the column over the window in each run: ``mean`` = time-weighted (trapezoid)
+    mean, ``rms`` = square root of the time-weighted mean of its square; the window ends are
+    interpolated linearly between rows, and clipped to the rows when within one median row
+    spacing of them; an open window end (or no window) is taken from this run's rows, and the
+    other run is measured over the same times. Value: ``statistic(other run) / statistic(this
+    run)``. Target
+    ``min_ratio``. Passed if ``value >= min_ratio``, or if the other run's status.json says
+    ``state: failed`` or its column is non-finite in the window (it blew up; value inf), as
+    ratio_to_run. A missing other run is an error (exit 2) whose message names the command that
+    makes it (as ratio_to_run); a window one of the runs does not cover fails.
+
+    Parameters:
+      other      the other run directory (required): absolute, or relative to this run's
+                 directory (e.g. ../dambreak_plate_2d_plain)
+      column     diagnostics column compared (required), e.g. div_v_rms
+      min_ratio  smallest allowed ratio (required), e.g. 5.0
+      statistic  mean (default) or rms
+      window     optional: [t0, t1] or [t0] [s] (default: the time span of this run's rows)
+      command    optional: the command that makes the other run, quoted in the error message
+    Series (plot): the column of both runs against time.
+    """
+    col, stat = p["column"], p["statistic"]
+    other_path, shown, how = _other_run_path(run, p)
+    if not other_path.is_dir():
+        raise PostError(f"ratio_to_run_mean: the other run {shown} does not exist; {how}")
+    try:
+        other = Run(other_path)
+    except PostError as exc:
+        raise PostError(f"ratio_to_run_mean: {exc}; {how}") from None
+    t, d = _diag(run, [col])
+    mine = d[col]
+    state, st, t2, q2 = _other_column(other, col)
+    s = None
+    if series:
+        lines = [Line(f"this run ({run.path.name})", t, mine)]
+        if q2 is not None:
+            lines.append(Line(f"other run ({shown.name})", t2, q2))
+        s = Series(title=f"{col}: this run and {shown.name}", xlabel="time [s]", ylabel=col, lines=lines)
+    name = f"{stat} {col}"
+    # an open window end (or no window) is this run's: the other run is measured over the same times
+    window = list(p["window"] or [float(t[0]), None])
+    if window[1] is None:
+        window[1] = float(t[-1])
+    try:
+        mine_v, where = _statistic(run, t, mine, window, stat)
+    except _Unmeasured as exc:
+        return Result(None, p["min_ratio"], False, f"this run's {col}: {exc}", s)
+    mine_txt = f"this run {name} = {mine_v:.6g} over {where}"
+    if state == "failed":
+        at = f" at step {st.get('step')}, t = {st.get('time')}" if "step" in st or "time" in st else ""
+        msg = f": {st.get('message')}" if st.get("message") else ""
+        return Result(math.inf, p["min_ratio"], True,
+                      f"the other run {shown} failed (blew up){at}{msg}; {mine_txt}: counts as passed", s)
+    if q2 is None:
+        raise PostError(f"ratio_to_run_mean: no diagnostics.csv in the other run {shown} (state {state!r}); {how}")
+    note = f", state {state}" if state not in (None, "finished") else ""
+    if not math.isfinite(mine_v):
+        return Result(math.nan, p["min_ratio"], False,
+                      f"this run's {col} is non-finite in {where}: no ratio (other run {shown}{note})", s)
+    try:
+        other_v, where2 = _statistic(other, t2, q2, window, stat)
+    except _Unmeasured as exc:
+        return Result(None, p["min_ratio"], False, f"the other run {shown}{note}: {col}: {exc}; {mine_txt}", s)
+    if not math.isfinite(other_v):
+        return Result(math.inf, p["min_ratio"], True,
+                      f"the other run {shown}{note} blew up: {col} is non-finite in {where2}; {mine_txt}", s)
+    if mine_v == 0.0:
+        value = math.inf if other_v > 0 else math.nan
+    else:
+        value = other_v / mine_v
+    passed = bool(value >= p["min_ratio"])
+    detail = (f"{name} (time-weighted): other run {other_v:.6g} over {where2} ({shown}{note}) vs this run "
+              f"{mine_v:.6g} over {where}: ratio {value:.4g} (min_ratio {p['min_ratio']:g})")
     return Result(value, p["min_ratio"], passed, detail, s)

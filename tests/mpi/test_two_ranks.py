@@ -168,16 +168,20 @@ def test_mpio_writer_matches(one_rank, tmp_path):
     assert_identical(newest(one_rank), newest(out))
 
 
+def run_case(case, args, out, ranks):
+    cmd = [sys.executable, "-m", "parsph", "run", str(case), "--out", str(out), *args]
+    if ranks > 1:
+        cmd = [MPIEXEC, "-n", str(ranks)] + cmd
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env())
+
+
 def test_structure_two_ranks_bitwise(tmp_path):
     """The cantilever plate cut by the slab boundary (slabs along x, the plate's axis)."""
     case = CASES / "cantilever_plate_2d.yaml"
     args = ["--set", "particles.dp=0.005", "--set", "time.end=0.05", "--set", "parallel.axis=0"]
 
     def run(out, ranks):
-        cmd = [sys.executable, "-m", "parsph", "run", str(case), "--out", str(out), *args]
-        if ranks > 1:
-            cmd = [MPIEXEC, "-n", str(ranks)] + cmd
-        return subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env())
+        return run_case(case, args, out, ranks)
 
     r1 = run(tmp_path / "one", 1)
     assert r1.returncode == 0, r1.stderr
@@ -191,3 +195,30 @@ def test_structure_two_ranks_bitwise(tmp_path):
     for f in STATE_FIELDS:
         if f in sa["solid"]:
             assert np.array_equal(sa["solid"][f], sb["solid"][f]), f
+
+
+def test_fsi_two_ranks_bitwise(tmp_path):
+    """The FSI smoke case (dam break onto a soft plate, sub-cycling, VEM + HPDC) with the slab cut
+    through the plate (slabs along x; a high wall cost puts the balanced cut at x ~ 0.15, inside
+    the plate 0.14..0.18): fluid and structure state identical to the last bit."""
+    case = CASES / "fsi_smoke_2d.yaml"
+    args = ["--set", "parallel.axis=0", "--set", "parallel.wall_cost=5", "--set", "fluid.vem=true",
+            "--set", "fluid.hpdc=true"]
+
+    def run(out, ranks):
+        return run_case(case, args, out, ranks)
+
+    r1 = run(tmp_path / "one", 1)
+    assert r1.returncode == 0, r1.stderr
+    r2 = run(tmp_path / "two", 2)
+    assert r2.returncode == 0, r2.stderr
+    m = re.search(r"cuts \[([-0-9.e]+)\], owned per rank \[(\d+), (\d+)\]", r2.stdout)
+    assert m and 0.14 < float(m.group(1)) < 0.18, r2.stdout
+    _, ca, sa = read_state(str(newest(tmp_path / "one")))
+    _, cb, sb = read_state(str(newest(tmp_path / "two")))
+    assert ca["step"] == cb["step"] >= 100
+    for name in ("fluid", "solid"):
+        for f in STATE_FIELDS:
+            if f in sa[name]:
+                assert np.array_equal(sa[name][f], sb[name][f]), (name, f)
+    # (diagnostics.csv sums rank partial sums, so its totals agree to round-off, not bitwise)

@@ -67,6 +67,7 @@ def test_pressure_gradient_patch_test_and_wall_extrapolation(tmp_path):
     s = sim.store
     f = s.ptype == FLUID
     s.m[f] = s.rho[f] * sim.dp ** 2
+    s.mf[f] = s.m[f]  # the mass the fluid kernels read (= m for fluid particles)
     sim.rates()
     r = 2.0 * sim.h
     deep = f & (s.x[:, 1] > r) & (s.x[:, 1] < 0.4 - r) & (s.x[:, 0] > r) & (s.x[:, 0] < 0.6 - r)

@@ -1,0 +1,75 @@
+# Case 5: dam break onto an elastic plate (Liao, Hu & Sueyoshi 2015, APOR), VALIDATION.md.
+# Checks: moving and vanishing walls (the gate, lifted by its polynomial law and removed after
+#   0.15 s), impact on a thin elastic plate, VEM + HPDC divergence control.
+# Set-up: tank 0.8 x 0.6 m, water 0.2 x 0.4 m at the left wall (rho 997, nu 8.93e-7), gate at
+#   x = 0.2 m, plate 0.004 x 0.09 m clamped at the floor (root 0.02 m in a clamped base below the
+#   floor), right face at x = 0.6 m; E = 12 MPa, nu = 0.4, rho = 1161.54 (the enhanced model's
+#   authors). Variant: --set structures[0].material.E=3.5e6 --set structures[0].material.nu=0.45.
+#   Without divergence control: --set fluid.vem=false --set fluid.hpdc=false.
+# KNOWN LIMITATION: at dp = 0.002 the plate is two particles thick, thinner than the kernel
+#   support; fluid pairs across the plate are not culled yet (VALIDATION.md "Thin plates").
+# Tiers: CI   --set time.end=0.05 (gate and start of the collapse)
+#        full (this file, dp = 0.002, 1 s) and --set particles.dp=0.001 (the original study's
+#        resolution; hours: use jobs/)
+case:
+  name: dam_break_elastic_plate_2d
+  description: dam break through a lifted gate onto a clamped elastic plate
+dim: 2
+gravity: [0.0, -9.81]
+particles:
+  dp: 0.002
+fluid:
+  rho0: 997.0
+  u_ref: 2.8             # sqrt(2 g 0.4)
+  viscosity: laminar
+  nu: 8.93e-7
+  vem: true
+  hpdc: true
+fluid_blocks:
+  - name: water
+    lo: [0.0, 0.0]
+    hi: [0.2, 0.4]
+walls:
+  tanks:
+    - name: tank
+      lo: [0.0, 0.0]
+      hi: [0.8, 0.6]
+  boxes:
+    - name: gate
+      lo: [0.2, 0.0]
+      hi: [0.208, 0.45]
+  motions:
+    - group: gate
+      kind: translation
+      displacement: ["0", "-285.115 * t**3 + 72.305 * t**2 + 0.1463 * t"]
+      until: 0.15
+structures:
+  - name: plate
+    lo: [0.596, -0.02]
+    hi: [0.6, 0.09]
+    material: {model: saint_venant_kirchhoff, rho0: 1161.54, E: 12.0e6, nu: 0.4}
+    clamps:
+      - {lo: [0.58, -0.03], hi: [0.62, 0.0]}
+domain:
+  lo: [-0.1, -0.1]
+  hi: [0.9, 1.2]
+time:
+  end: 1.0
+output:
+  snapshot_every: 0.01
+  diagnostics_every: 20
+  probes:
+    - {name: tip, point: [0.598, 0.09], set: solid}
+report:
+  criteria:
+    - name: first fluid-plate contact between 0.12 and 0.25 s
+      kind: first_exceed
+      columns: [fsi_force_x, fsi_force_y]
+      threshold: 0.5
+      t_lo: 0.12
+      t_hi: 0.25
+    - name: tip displacement positive (downstream) during the first impact
+      kind: extremum_sign
+      column: tip_x
+      window: [0.12, 0.4]
+      sign: 1

@@ -1,0 +1,57 @@
+# Case 4: hydrostatic water column on an elastic plate (Fourey et al. 2017, CPC), VALIDATION.md.
+# Checks: fluid-structure coupling (structure particles as moving walls, equal and opposite pair
+#   forces), multi-rate stepping (the aluminium plate's c_p = 6 200 m/s is ~100x the fluid's
+#   sound speed: the plate sub-cycles ~100 steps per fluid step), static deflection of TLSPH.
+# Set-up: water 1.0 m wide, H = 2.0 m, between two fixed walls, on an aluminium plate
+#   L = 1.0 m x 0.05 m clamped at both ends (the plate runs on 0.1 m into clamped regions under
+#   the side walls). Starts hydrostatic with an undeformed plate: the plate and the column ring
+#   and are damped by the fluid's artificial viscosity (alpha = 0.05, as in the hydrostatic
+#   tank) and the plate's RS; the criteria average over the second half of the run.
+# Reference: w_mid = -0.0026 g (rho_f H + rho_s h) L^4 / D, D = E h^3 / (12 (1 - nu^2)):
+#   -6.85e-5 m; fluid pressure on the plate rho_f g H = 19 620 Pa.
+# Tiers: CI   (this file, dp = 0.0125: 4 particles across the plate, 0.2 s; criterion at 10 %
+#             needs 5 across: the CI tier reports, the full tier judges)
+#        full --set particles.dp=0.005 --set time.end=1.0 (10 across, criterion 5 %; hours here)
+#        single-rate comparison: --set fsi.subcycling=false
+case:
+  name: hydrostatic_plate_2d
+  description: water column at rest on a clamped aluminium plate
+dim: 2
+gravity: [0.0, -9.81]
+particles:
+  dp: 0.0125
+fluid:
+  rho0: 1000.0
+  u_ref: 6.26            # sqrt(2 g H)
+  viscosity: artificial
+  alpha: 0.05
+fluid_blocks:
+  - name: water
+    lo: [0.0, 0.0]
+    hi: [1.0, 2.0]
+walls:
+  boxes:
+    - name: left_wall
+      lo: [-0.1, 0.0]
+      hi: [0.0, 2.3]
+    - name: right_wall
+      lo: [1.0, 0.0]
+      hi: [1.1, 2.3]
+structures:
+  - name: plate
+    lo: [-0.1, -0.05]
+    hi: [1.1, 0.0]
+    material: {model: saint_venant_kirchhoff, rho0: 2700.0, E: 67.5e9, nu: 0.34}
+    clamps:
+      - {lo: [-0.2, -0.1], hi: [0.0, 0.1]}
+      - {lo: [1.0, -0.1], hi: [1.2, 0.1]}
+domain:
+  lo: [-0.2, -0.3]
+  hi: [1.2, 2.6]
+time:
+  end: 0.2
+output:
+  snapshot_every: 0.01
+  diagnostics_every: 10
+  probes:
+    - {name: mid, point: [0.5, -0.025], set: solid}

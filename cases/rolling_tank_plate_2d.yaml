@@ -1,0 +1,72 @@
+# Case 3: sloshing in a rolling tank with an elastic plate (Idelsohn et al. 2008), VALIDATION.md.
+# Checks: moving walls (roll from the measured angle, CSV), FSI with a thin plate at resonance,
+#   no penetration, fluid mass conservation.
+# Set-up: tank 0.609 x 0.3445 m (closed), sunflower oil (rho 917, nu 5e-5) 0.115 m deep, plate
+#   0.004 x 0.115 m clamped at the bottom (its root runs 0.02 m into a clamped base below the
+#   floor), centred at x = 0.3045 m; roll about the bottom centre, angle from
+#   reference/rolling_tank_roll_angle.csv (degrees), acceleration smoothed over 0.05 s (the
+#   measured angle's second differences are mostly noise; 0.3 % amplitude loss at 1.214 s).
+# Sign of the roll: the data's sign convention against parsph's (counter-clockwise positive) is
+#   not documented in the source; it changes the phase, not the frequency criterion.
+# KNOWN LIMITATION: at dp = 0.002 the plate is two particles thick, thinner than the kernel
+#   support (4 dp): fluid pairs across the plate are NOT culled yet (VALIDATION.md "Thin
+#   plates"), so the fluid sees through the plate at this resolution. Results at dp >= 0.001 only.
+# Tiers: CI   --set time.end=0.1 (start-up only, runs here in minutes)
+#        full (this file, 5 s) and --set particles.dp=0.001 (refinement): hours here, use jobs/
+case:
+  name: rolling_tank_plate_2d
+  description: rolling tank with oil and a clamped elastic plate at resonance
+dim: 2
+gravity: [0.0, -9.81]
+particles:
+  dp: 0.002
+fluid:
+  rho0: 917.0
+  u_ref: 1.5             # sqrt(2 g depth) = 1.5 m/s plus the tank's motion
+  viscosity: laminar
+  nu: 5.0e-5
+fluid_blocks:
+  - name: oil
+    lo: [0.0, 0.0]
+    hi: [0.609, 0.115]
+walls:
+  tanks:
+    - name: tank
+      lo: [0.0, 0.0]
+      hi: [0.609, 0.3445]
+      open_top: false
+  motions:
+    - group: tank
+      kind: rotation
+      series: {path: reference/rolling_tank_roll_angle.csv, time_column: "0", value_column: "1", window: 0.05}
+      unit: deg
+      center: [0.3045, 0.0]
+structures:
+  - name: plate
+    lo: [0.3025, -0.02]
+    hi: [0.3065, 0.115]
+    material: {model: saint_venant_kirchhoff, rho0: 1100.0, E: 6.0e6, nu: 0.49}
+    clamps:
+      - {lo: [0.29, -0.03], hi: [0.32, 0.0]}
+domain:
+  lo: [-0.1, -0.1]
+  hi: [0.71, 0.45]
+time:
+  end: 5.0
+output:
+  snapshot_every: 0.05
+  diagnostics_every: 20
+  probes:
+    - {name: tip, point: [0.3045, 0.115], set: solid}
+report:
+  criteria:
+    - name: dominant tip frequency over 1.5-5 s within 2 % of 1/1.214 Hz
+      kind: dominant_frequency
+      column: tip_x
+      frequency: 0.8237
+      tolerance: 0.02
+      t_min: 1.5
+    - name: no fluid particle inside the plate (min distance > 0.5 dp)
+      kind: column_min
+      column: min_fs_distance
+      limit: 0.001

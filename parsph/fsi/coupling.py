@@ -1,0 +1,132 @@
+"""Fluid-structure coupling: structure particles are moving wall particles for the fluid, and
+the structure receives the exact opposite of every fluid-structure pair force.
+
+For the fluid a structure particle s is a boundary particle like a wall (Adami, Hu & Adams 2012):
+its pressure and density are extrapolated from the fluid (boundary.walls, with the structure's
+own acceleration a_s in the (g - a_s) term), its velocity enters the continuity equation and,
+through the no-slip ghost velocity vw_s = 2 v_s - <v_f>, the viscous term. The volume it stands
+for is its reference volume V0_s: the fluid kernels see the mass mf_s = rho0_fluid V0_s, so
+V_s = mf_s / rho_s ~ V0_s whatever the structure's density.
+
+Force on the structure (Zhan, Luo & Khayyer 2025; Khayyer et al. 2021 JCP):
+
+    f_s = - sum_{f fluid} m_f a_{f<-s},      a_s^FSI = f_s / m_s
+
+where a_{f<-s} is the acceleration of fluid particle f due to s, evaluated by the one definition
+of the fluid-boundary pair force, fluid.wcsph.boundary_pair (pressure with the VEM pressure
+switch, laminar viscosity or artificial viscosity), plus the boundary pairs of VEM (mirrored
+p_VEM) and HPDC (psi = 0 on the boundary) of fluid.divergence. Each pair therefore contributes m_f a_{f<-s} to the fluid and exactly
+the negative to the structure: sum_f m_f a_f^(from structures) + sum_s f_s = 0 to round-off
+(tests/unit/test_fsi.py). Gravity is not part of a_{f<-s}.
+
+The body runs over owned structure particles and sums over their fluid neighbours (the
+neighbour list of a non-fluid particle lists fluid neighbours only), in list order, so it is
+the same on any rank count; fluid ghosts must carry current x, v, rho, p.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from parsph.backend import CPU_JIT, PARALLEL_JIT
+from parsph.fluid import wcsph
+from parsph.particles.fields import FLUID, SOLID
+from parsph.sph import smoothing
+
+
+def build(jit, f_kernel, boundary_pair):
+    @jit
+    def structure_force_one(j, x, v, vw, rho, p, mf, m, ptype, start, nbr, h, a_d, c0, viscosity, nu,
+                            alpha_av, no_slip, inner, tic, pvem, vem, psi, hpdc, out):
+        """out_j = -(1/m_j) sum_f m_f a_{f<-j} (module docstring)."""
+        three = x.shape[1] == 3
+        eta2 = 0.01 * h * h
+        r2max = 4.0 * h * h
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        xj0 = x[j, 0]
+        xj1 = x[j, 1]
+        xj2 = x[j, 2] if three else 0.0
+        rhoj = rho[j]
+        pj = p[j]
+        mj = mf[j]
+        for k in range(start[j], start[j + 1]):
+            i = nbr[k]
+            if ptype[i] != FLUID:
+                continue
+            # the pair exactly as the fluid particle i evaluates it (fluid.wcsph.fluid_rates_one)
+            dx = x[i, 0] - xj0
+            dy = x[i, 1] - xj1
+            dz = (x[i, 2] - xj2) if three else 0.0
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 >= r2max:
+                continue
+            fij = f_kernel(np.sqrt(r2), h, a_d)
+            du0 = v[i, 0] - v[j, 0]
+            du1 = v[i, 1] - v[j, 1]
+            du2 = (v[i, 2] - v[j, 2]) if three else 0.0
+            udr = du0 * dx + du1 * dy + du2 * dz
+            w0 = v[i, 0] - vw[j, 0]
+            w1 = v[i, 1] - vw[j, 1]
+            w2 = (v[i, 2] - vw[j, 2]) if three else 0.0
+            pi = p[i]
+            if tic and pi < 0.0 and inner[i] != 0:
+                pi = -pi
+            t0, t1, t2 = boundary_pair(dx, dy, dz, r2, fij, w0, w1, w2, udr, rho[i], rhoj, pi, pj, mj, h,
+                                       c0, eta2, viscosity, nu, alpha_av, no_slip)
+            # divergence control (fluid.divergence): VEM with the mirrored p_VEM of a boundary
+            # neighbour, HPDC with psi = 0 on it
+            c = 0.0
+            if vem:
+                pv = pvem[i]
+                sg = -1.0 if (pv < 0.0 and inner[i] != 0) else 1.0
+                c -= (pv + sg * pv) * fij * (mj / rhoj) / rho[i]
+            if hpdc:
+                c -= mj * psi[i] / rhoj * fij
+            mi = mf[i]
+            fx -= mi * (t0 + c * dx)
+            fy -= mi * (t1 + c * dy)
+            fz -= mi * (t2 + c * dz)
+        inv = 1.0 / m[j]
+        out[j, 0] = fx * inv
+        out[j, 1] = fy * inv
+        if three:
+            out[j, 2] = fz * inv
+
+    return structure_force_one
+
+
+_structure_force_one = build(CPU_JIT, smoothing.f, wcsph._boundary_pair)
+
+
+@PARALLEL_JIT
+def structure_force(x, v, vw, rho, p, mf, m, ptype, start, nbr, n, h, a_d, c0, viscosity, nu, alpha_av, no_slip,
+                    inner, tic, pvem, vem, psi, hpdc, out):
+    """a^FSI of every owned structure particle (module docstring); other rows are left alone."""
+    for j in numba.prange(n):
+        if ptype[j] == SOLID:
+            _structure_force_one(j, x, v, vw, rho, p, mf, m, ptype, start, nbr, h, a_d, c0, viscosity, nu,
+                                 alpha_av, no_slip, inner, tic, pvem, vem, psi, hpdc, out)
+
+
+@numba.njit(cache=True)
+def min_fluid_distance(x, ptype, start, nbr, n):
+    """Smallest distance between an owned structure particle and a fluid particle of its list
+    (inf when none is within the list radius): the penetration diagnostic of VALIDATION.md case 3."""
+    best = np.inf
+    dim = x.shape[1]
+    for j in range(n):
+        if ptype[j] != SOLID:
+            continue
+        for k in range(start[j], start[j + 1]):
+            i = nbr[k]
+            if ptype[i] != FLUID:
+                continue
+            r2 = 0.0
+            for d in range(dim):
+                t = x[i, d] - x[j, d]
+                r2 += t * t
+            if r2 < best:
+                best = r2
+    return np.sqrt(best)

@@ -1,0 +1,101 @@
+"""Fluid-structure coupling: the coupling forces cancel pair by pair, a column at rest on a rigid
+plate pushes with its weight, sub-cycled and single-rate stepping agree, restarts are bitwise."""
+import numpy as np
+import pytest
+
+from conftest import CASES, newest, run_parsph
+from parsph.config.load import load_case
+from parsph.config.schema import Case
+from parsph.io.writer import read_state
+from parsph.particles.fields import FLUID, SOLID, STATE_FIELDS
+from parsph.simulation import Simulation
+
+
+def sim_of(path, tmp_path, *sets):
+    case = load_case(CASES / path, Case, list(sets))
+    return Simulation(case, str(tmp_path / "run"))
+
+
+@pytest.mark.parametrize("viscosity", ["artificial", "laminar"])
+def test_coupling_forces_cancel(tmp_path, viscosity):
+    """No tank walls: the fluid feels only itself and the plate. Internal fluid forces cancel by
+    antisymmetry, so sum_f m_f (a_f - g) is the plate's push on the fluid; the coupling force on
+    the plate, sum_s m_s a_s^FSI, must be its exact opposite (to round-off), in a moving state."""
+    sim = sim_of("fsi_smoke_2d.yaml", tmp_path, f"fluid.viscosity={viscosity}", "fluid.nu=1e-3",
+                 "fsi.subcycling=false")
+    s = sim.store
+    # drop the tank: keep fluid and structure only
+    keep = np.flatnonzero(s.ptype != 1)
+    s.drop_ghosts()
+    for k in list(s.arrays):
+        s.arrays[k] = np.ascontiguousarray(s.arrays[k][keep])
+    s.n_owned = len(keep)
+    f = s.ptype == FLUID
+    s.x[f, 0] += 0.03  # the column against the plate
+    sim.build_neighbours()
+    rng = np.random.default_rng(0)
+    s.v[f] += 0.3 * rng.standard_normal((f.sum(), 2))
+    s.x[f] += 0.05 * sim.dp * rng.standard_normal((f.sum(), 2))
+    s.rho[f] *= 1 + 0.01 * rng.standard_normal(f.sum())
+    sim.fluid_rates()
+    sol = s.ptype == SOLID
+    on_fluid = (s.m[f, None] * (s.a[f] - sim.gvec)).sum(axis=0)
+    on_plate = (s.m[sol, None] * s.afsi[sol]).sum(axis=0)
+    scale = np.abs(s.m[f, None] * (s.a[f] - sim.gvec)).sum()
+    assert np.abs(on_plate).max() > 1e-3 * scale  # the plate really is loaded
+    np.testing.assert_allclose(on_fluid + on_plate, 0.0, atol=1e-12 * scale)
+
+
+def test_column_on_rigid_plate_pushes_with_its_weight(tmp_path):
+    """Case 4 geometry, a 0.5 m column at dp = 0.025 on the plate clamped everywhere (rigid):
+    the vertical coupling force averaged over 0.05..0.25 s (six acoustic periods 4H/c_f of the
+    column's ringing) equals the water's weight within 1 % (VALIDATION.md coupling test)."""
+    sim = sim_of("hydrostatic_plate_2d.yaml", tmp_path, "particles.dp=0.025", "fluid_blocks[0].hi=[1.0, 0.5]",
+                 "structures[0].clamps[0].hi=[1.2, 0.1]", "time.end=0.25")
+    s = sim.store
+    weight = float(s.m[s.ptype == FLUID].sum()) * 9.81
+    sol = s.ptype == SOLID
+    assert np.all(s.fixed[sol] == 1)
+    forces = []
+    while sim.t < 0.25 - 1e-12:
+        sim.advance()
+        if sim.t > 0.05:
+            forces.append((s.m[sol] * s.afsi[sol, 1]).sum())
+    F = -np.mean(forces)
+    assert abs(F / weight - 1.0) < 0.01, (F, weight)
+
+
+def test_subcycling_matches_single_rate(tmp_path):
+    """The smoke dam break onto the soft plate: tip displacement with sub-cycling against one
+    common time step, at the end of the run (impact under way)."""
+    tips = {}
+    for mode in ("true", "false"):
+        sim = sim_of("fsi_smoke_2d.yaml", tmp_path / mode, f"fsi.subcycling={mode}", "structures[0].material.E=2e6")
+        s = sim.store
+        i0 = np.flatnonzero(s.gid == sim.probe_gids[0])[0]
+        gid = s.gid[i0]
+        x0 = s.X[i0].copy()
+        while sim.t < 0.06 - 1e-12:
+            sim.advance()
+        i = np.flatnonzero(s.gid[: s.n_owned] == gid)[0]
+        tips[mode] = s.x[i] - x0
+        if mode == "true":
+            assert sim.substeps > 1
+    d = np.linalg.norm(tips["false"])
+    assert d > 1e-5  # about 0.5 % of the plate height: the impact has bent it
+    assert np.linalg.norm(tips["true"] - tips["false"]) < 0.01 * d, tips
+
+
+def test_fsi_restart_is_bitwise(tmp_path):
+    args = ["--quiet"]
+    full, part = tmp_path / "full", tmp_path / "part"
+    assert run_parsph(CASES / "fsi_smoke_2d.yaml", "--out", full, *args) == 0
+    assert run_parsph(CASES / "fsi_smoke_2d.yaml", "--out", part, *args, "--set", "time.max_steps=123") == 75
+    assert run_parsph(CASES / "fsi_smoke_2d.yaml", "--out", part, *args, "--restart", "auto") == 0
+    _, ca, sa = read_state(str(newest(full)))
+    _, cb, sb = read_state(str(newest(part)))
+    assert ca["step"] == cb["step"]
+    for name in ("fluid", "solid"):
+        for f in STATE_FIELDS:
+            if f in sa[name]:
+                assert np.array_equal(sa[name][f], sb[name][f]), (name, f)
