@@ -6,7 +6,7 @@ The rotating square of cases/spinning_square_2d.yaml at spacing --dp (L/dp = 100
 particles), run for --steps steps after a 10-step warm-up with the enhanced model (F2nd + DHGC
 + RS) and the original one (F1st, no hourglass control, no RS), same state, same process.
 Reports particle-steps per second, the enhanced/original time ratio and the memory per particle
-(particle store plus the reference data: neighbour lists, L, G).
+(particle store plus the reference data: neighbour lists, L, G, the per-pair table).
 """
 from __future__ import annotations
 
@@ -37,6 +37,7 @@ def run(preset, args):
     n = sim.store.n
     ref = sim.bodies.list[0].ref
     ref_bytes = sum(a.nbytes for a in (ref.start, ref.nbr, ref.L, ref.G, ref.use2, ref.cond, ref.X, ref.V0))
+    ref_bytes += sim.bodies.list[0].pairs.nbytes  # the per-pair table of the fused kernels
     return {"n": n, "seconds": el, "ps": n * args.steps / el, "store_b": sim.store.nbytes() / n,
             "ref_b": ref_bytes / n, "nbr": ref.nbr.size / n}
 
