@@ -9,9 +9,10 @@
 #   tank) and the plate's RS; the criteria average over the second half of the run.
 # Reference: w_mid = -0.0026 g (rho_f H + rho_s h) L^4 / D, D = E h^3 / (12 (1 - nu^2)):
 #   -6.85e-5 m; fluid pressure on the plate rho_f g H = 19 620 Pa.
-# Tiers: CI   (this file, dp = 0.0125: 4 particles across the plate, 0.2 s; criterion at 10 %
-#             needs 5 across: the CI tier reports, the full tier judges)
-#        full --set particles.dp=0.005 --set time.end=1.0 (10 across, criterion 5 %; hours here)
+# Tiers: CI   (this file, dp = 0.0125: 4 particles across the plate, 0.2 s; the criteria average
+#             over t >= 0.1 s; at 4 across they report, the full tier judges)
+#        full --set particles.dp=0.005 --set time.end=1.0 --set "report.criteria[0].window=[0.5]"
+#             (10 across, criterion 5 %; hours here)
 #        single-rate comparison: --set fsi.subcycling=false
 case:
   name: hydrostatic_plate_2d
@@ -55,3 +56,16 @@ output:
   diagnostics_every: 10
   probes:
     - {name: mid, point: [0.5, -0.025], set: solid}
+report:
+  criteria:
+    - name: mid-span deflection over the second half within 5 % of -6.85e-5 m (10 across; 10 % at 5)
+      kind: time_average
+      column: mid_y
+      window: [0.1]
+      target: -6.85e-5
+      tolerance: 0.05
+    - name: no drift of the deflection over the last 0.1 s (< 2 %)
+      kind: drift
+      column: mid_y
+      interval: 0.1
+      tolerance: 0.02
