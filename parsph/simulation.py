@@ -447,7 +447,8 @@ class Simulation:
             divergence.inner_set(s.x, s.rho, s.mf, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d, self.dim, s.inner,
                                  threshold=fl.surface_threshold, surface=s.surface,
                                  exchange=lambda _: self.halo.refresh(s, ("surface",), FLUID))
-            self.halo.refresh(s, ("inner",), FLUID)
+            if self.bodies:  # the coupling kernel reads the flags of fluid neighbours, ghosts included
+                self.halo.refresh(s, ("inner",), FLUID)
         wcsph.fluid_rates(s.x, v, s.vw, s.rho, s.p, s.mf, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d,
                           self.gvec, self.c0, self.rho0, wcsph.DIFFUSION[fl.diffusion], fl.delta,
                           visc, fl.nu, fl.alpha, no_slip, s.a, s.drho, s.inner, fl.vem)

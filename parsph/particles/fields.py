@@ -74,7 +74,7 @@ FIELDS: dict[str, Field] = {
         _f("alpha", np.float64, "scalar", "1", "hourglass control coefficient (DHGC: per particle)", "output"),
         _f("use2", np.int8, "scalar", "1", "1 where F2nd is used, 0 where F1st (fallback or scheme)", "output"),
         _f("rhos", np.float64, "scalar", "kg/m^3", "structure density rho0/det F (the 'rho' of a structure particle is the density the fluid sees)", "output"),
-        _f("mf", np.float64, "scalar", "kg", "mass the fluid sees: m for fluid and walls, rho0_fluid V0 for structures", "state"),
+        _f("mf", np.float64, "scalar", "kg", "mass the fluid sees: m for fluid and walls, rho0_fluid V0 for structures (derived from ptype, m, V0; not checkpointed)", "work"),
         _f("vbar", np.float64, "vector", "m/s", "structure velocity averaged over the last fluid step (what the fluid sees when sub-cycling)", "state"),
         _f("aw", np.float64, "vector", "m/s^2", "boundary acceleration in the wall pressure extrapolation: prescribed (moving walls) or the structure's mean over the last step", "state"),
         _f("afsi", np.float64, "vector", "m/s^2", "fluid force on a structure particle per unit mass", "output", "work"),
