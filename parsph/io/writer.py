@@ -194,7 +194,7 @@ def write_state(path: str, comm, kind: str, sets: dict, attrs: dict, clock: dict
                         if c:
                             ds[off:off + c] = sets[s][name]
                         else:
-                            ds[0:0] = np.zeros(fl.shape(0, dim), fl.dtype)
+                            _empty_collective_write(ds)
             _write_extras(f, clock, decomp)
         comm.barrier()
         if comm.rank == 0:
@@ -202,6 +202,21 @@ def write_state(path: str, comm, kind: str, sets: dict, attrs: dict, clock: dict
         comm.barrier()
         return
     raise ValueError(f"unknown writer {writer!r}")
+
+
+def _empty_collective_write(ds) -> None:
+    """Take part in a collective write with nothing to write (a rank that owns no particle of a set).
+
+    Why not ``ds[0:0] = ...``: h5py skips the H5Dwrite call for an empty selection, so this rank
+    would never enter the collective and the ranks that do would wait forever (found with the
+    Debian MPICH stack: the FSI smoke case on 2 ranks, all fluid on rank 0, hung at step 0)."""
+    import h5py
+
+    fspace = ds.id.get_space()
+    fspace.select_none()
+    mspace = h5py.h5s.create_simple((1,))
+    mspace.select_none()
+    ds.id.write(mspace, fspace, np.zeros(1, ds.dtype), dxpl=ds._dxpl)
 
 
 def remove_state(path: str) -> None:
