@@ -16,9 +16,9 @@ import numpy as np
 
 from parsph import backend
 from parsph.boundary import walls
-from parsph.config.load import dump_yaml, to_mapping
+from parsph.config.load import ConfigError, dump_yaml, to_mapping
 from parsph.fluid import divergence, eos, wcsph
-from parsph.fsi import coupling
+from parsph.fsi import coupling, thin
 from parsph.io import diagnostics, layout
 from parsph.io.writer import local_sets, read_state, remove_state, resolve_writer, write_state
 from parsph.log import Log, Progress
@@ -137,8 +137,12 @@ class Simulation:
         self.config_yaml = dump_yaml(case)
         self.threads = backend.set_threads(case.run.threads)
         self.writer = resolve_writer(case.parallel.writer, self.comm)
-        if case.run.backend != "cpu":
-            raise NotImplementedError("backend 'cuda' is not available yet: use run.backend: cpu")
+        if case.run.backend == "cuda":
+            from parsph import cuda as _cuda
+
+            if not _cuda.available():
+                raise ConfigError(["run.backend: 'cuda' needs numba-cuda (pip install 'parsph[gpu]') and a visible "
+                                   "CUDA device (NUMBA_ENABLE_CUDASIM=1 runs numba-cuda's simulator, for tests)"])
 
         data, self.blocks = generate_particles(case)
         self.domain_lo, self.domain_hi = default_domain(case, data["x"])
@@ -159,6 +163,11 @@ class Simulation:
         # needs no communication; then each keeps its slab
         self.slabs.balance(cost_histogram(self.slabs, data["xb"][:, axis], data["ptype"], case.parallel.wall_cost))
         self.probe_gids = self._find_probes(data)
+        # thin plates (parsph.fsi.thin): per-particle thickness and mid-plane offset, derived
+        self.thin = thin.thin_bodies(case, self.h) if self.has_fluid else []
+        self.thin_axes = thin.axes_array(self.thin, len(case.structures))
+        if self.thin:
+            data["tT"], data["td0"] = thin.reference_fields(data["ptype"], data["body"], data["X"], self.thin)
         mine = self.slabs.owner(data["xb"][:, axis]) == self.comm.rank
         self.store = ParticleStore.from_fields(self.dim, {k: v[mine] for k, v in data.items()})
         del data
@@ -176,6 +185,7 @@ class Simulation:
         self.solid_rows = np.zeros(0, np.int64)
         self._stop_signal = None
         self.builds = 0
+        self.culled = 0  # pairs culled across thin plates at the last fluid evaluation
         self.rebalances = 0
         self._warned_dt = False
         # PARSPH_FAULT=rank:step raises an error on one rank (tests that a failing rank ends all ranks)
@@ -184,6 +194,19 @@ class Simulation:
         self.build_neighbours(from_checkpoint=True)
         self._apply_motions(self.t)
         eos.update_fluid_pressure(self.store.rho, self.store.p, self.store.ptype, self.store.n, self.c2, self.rho0)
+        self.device = None  # CUDA backend: the state lives on the GPU between host syncs (parsph.cuda)
+        if case.run.backend == "cuda":
+            from parsph.cuda.driver import DeviceStepper
+
+            try:
+                self.device = DeviceStepper.from_simulation(self)
+            except NotImplementedError as e:  # a feature the device stepper does not have yet
+                raise ConfigError([f"run.backend: cuda: {e}; use run.backend: cpu for this case"]) from None
+
+    def _sync_host(self) -> None:
+        """CUDA backend: bring the device state into the host store before the host reads it."""
+        if self.device is not None:
+            self.device.download(self)
 
     # ------------------------------------------------------------------ moving walls
     def _build_motions(self, case, case_dir: str, data: dict, fresh: bool) -> list:
@@ -292,6 +315,7 @@ class Simulation:
                 "counts": int(self.store.n_owned)}
 
     def write_snapshot(self) -> None:
+        self._sync_host()
         path = os.path.join(self.out, layout.SNAPSHOT_DIR, layout.snapshot_name(self.snapshot_index))
         fields = list(self.case.output.snapshot_fields)
         if "x" not in fields:
@@ -333,6 +357,7 @@ class Simulation:
             s.vonmises[own] = vm
 
     def write_checkpoint(self) -> str:
+        self._sync_host()
         d = os.path.join(self.out, layout.CHECKPOINT_DIR)
         path = os.path.join(d, layout.checkpoint_name(self.step))
         clock = {"time": self.t, "step": self.step, "snapshot_index": self.snapshot_index,
@@ -432,44 +457,56 @@ class Simulation:
                 v = s.v.copy()
                 v[self.solid_rows] = s.vbar[self.solid_rows]
         eos.update_fluid_pressure(s.rho, s.p, s.ptype, s.n, self.c2, self.rho0)  # owned and ghosts
+        start, nbr = nl.start, nl.nbr
+        if self.thin:
+            # thin plates: current mid-surface and normal (F at the current positions), then the
+            # list without the pairs that cross a plate (parsph.fsi.thin)
+            self.bodies.first_pass(s, False)
+            thin.plate_geometry(s.x, s.F, s.body, s.ptype, s.tT, s.td0, self.thin_axes, n, s.tn, s.tm)
+            self.halo.refresh(s, ("tn", "tm"), SOLID)
+            start, nbr = thin.cull(s.x, s.gid, s.ptype, s.tT, s.tn, s.tm, nl.start, nl.nbr, n, self.h, self.dp,
+                                   self.cells)
+            self.culled = int(len(nl.nbr) - len(nbr))
+        self.fluid_lists = (start, nbr)  # the lists the fluid kernels used (tests, diagnostics)
         no_slip = c.walls.slip == "no_slip"
-        walls.extrapolate_walls(s.x, v, s.rho, s.p, s.vw, s.aw, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d,
-                                self.gvec, self.c2, self.rho0, no_slip)
+        walls.extrapolate_walls(s.x, v, s.rho, s.p, s.vw, s.aw, s.ptype, start, nbr, n, self.h, self.a_d,
+                                self.gvec, self.c2, self.rho0, no_slip, s.tn, s.tm, s.tT, s.psd, s.vwsd)
         self.halo.refresh(s, ("p", "rho", "vw"), WALL)  # ghost walls get their owner's extrapolation
         if self.bodies:
-            self.halo.refresh(s, ("p", "rho", "vw"), SOLID)
+            self.halo.refresh(s, ("p", "rho", "vw", "psd", "vwsd") if self.thin else ("p", "rho", "vw"), SOLID)
         visc = wcsph.VISCOSITY[c.fluid.viscosity]
         fl = c.fluid
+        plates = (s.aw, s.tn, s.tm, s.tT, s.psd, s.vwsd)
         if fl.vem or fl.hpdc:
-            divergence.velocity_divergence(s.x, v, s.rho, s.mf, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d,
+            divergence.velocity_divergence(s.x, v, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d,
                                            self._div)
         if fl.vem:
-            divergence.inner_set(s.x, s.rho, s.mf, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d, self.dim, s.inner,
+            divergence.inner_set(s.x, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d, self.dim, s.inner,
                                  threshold=fl.surface_threshold, surface=s.surface,
                                  exchange=lambda _: self.halo.refresh(s, ("surface",), FLUID))
             if self.bodies:  # the coupling kernel reads the flags of fluid neighbours, ghosts included
                 self.halo.refresh(s, ("inner",), FLUID)
-        wcsph.fluid_rates(s.x, v, s.vw, s.rho, s.p, s.mf, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d,
+        wcsph.fluid_rates(s.x, v, s.vw, s.rho, s.p, s.mf, s.ptype, start, nbr, n, self.h, self.a_d,
                           self.gvec, self.c0, self.rho0, wcsph.DIFFUSION[fl.diffusion], fl.delta,
-                          visc, fl.nu, fl.alpha, no_slip, s.a, s.drho, s.inner, fl.vem)
+                          visc, fl.nu, fl.alpha, no_slip, s.a, s.drho, s.inner, fl.vem, plates)
         fluid = self._fluid_rows
         if fl.vem:
             # p_VEM from the previous step's divergence and step (zero on the first step)
             divergence.vem_pressure(s.rho, s.divu, self.c0, self.dt, s.ptype, n, s.pvem)
             self.halo.refresh(s, ("pvem",), FLUID)
-            divergence.vem_acceleration(s.x, s.rho, s.mf, s.ptype, s.pvem, s.inner, nl.start, nl.nbr, n, self.h,
+            divergence.vem_acceleration(s.x, s.rho, s.mf, s.ptype, s.pvem, s.inner, start, nbr, n, self.h,
                                         self.a_d, self._acc)
             s.a[fluid] += self._acc[fluid]
         if fl.hpdc:
             self.halo.refresh(s, ("psi",), FLUID)
-            divergence.hpdc_acceleration(s.x, s.rho, s.mf, s.ptype, s.psi, nl.start, nl.nbr, n, self.h, self.a_d,
+            divergence.hpdc_acceleration(s.x, s.rho, s.mf, s.ptype, s.psi, start, nbr, n, self.h, self.a_d,
                                          self._acc)
             s.a[fluid] += self._acc[fluid]
             divergence.hpdc_rate(s.psi, self._div, s.p, s.rho, s.ptype, n, self.c0, fl.hpdc_kp, self.h, s.dpsi)
         if self.bodies:
-            coupling.structure_force(s.x, v, s.vw, s.rho, s.p, s.mf, s.m, s.ptype, nl.start, nl.nbr, n, self.h,
+            coupling.structure_force(s.x, v, s.vw, s.rho, s.p, s.mf, s.m, s.ptype, start, nbr, n, self.h,
                                      self.a_d, self.c0, visc, fl.nu, fl.alpha, no_slip, s.inner, fl.vem, s.pvem,
-                                     fl.vem, s.psi, fl.hpdc, s.afsi)
+                                     fl.vem, s.psi, fl.hpdc, s.afsi, self.rho0, self.gvec, plates)
 
     def structure_rates(self, push_history: bool = False) -> None:
         """TLSPH rates of the structures (plus the held fluid force ``afsi``)."""
@@ -521,6 +558,8 @@ class Simulation:
     def advance(self) -> None:
         """One step: predictor-corrector (stepping.integrator) of everything with one time step,
         or, when sub-cycling, of the fluid followed by the structures' sub-steps."""
+        if self.device is not None:
+            return self.device.advance()  # updates t, step, dt, substeps
         if self.subcycle:
             return self._advance_multirate()
         s = self.store
@@ -605,6 +644,7 @@ class Simulation:
     # ------------------------------------------------------------------ checks
     def health_check(self) -> str | None:
         """None if the state is healthy, else a message naming step, time, set, gid and problem."""
+        self._sync_host()
         s = self.store
         n = s.n_owned
         f = s.ptype[:n] == FLUID
@@ -634,23 +674,28 @@ class Simulation:
         return None
 
     def diagnostics(self) -> dict:
+        self._sync_host()
         s = self.store
         loc = diagnostics.local_sums(s, self.gvec, self.rho0, self.bodies, self.probe_gids)
         if self.has_fluid:
             # RMS velocity divergence over Omega_IN (the VEM / HPDC figure of merit)
             nl, n = self.nlist, s.n_owned
             self.halo.refresh(s, ("x", "v", "rho"), FLUID)
+            start, nbr = nl.start, nl.nbr
+            if self.thin:  # the lists the fluid sees (plate geometry of the last rate evaluation)
+                start, nbr = thin.cull(s.x, s.gid, s.ptype, s.tT, s.tn, s.tm, nl.start, nl.nbr, n, self.h, self.dp,
+                                       self.cells)
             div = np.zeros(s.n)
             inner = np.zeros(s.n, np.int8)
             surface = np.zeros(s.n, np.int8)
-            divergence.velocity_divergence(s.x, s.v, s.rho, s.mf, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d, div)
+            divergence.velocity_divergence(s.x, s.v, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d, div)
 
             def swap(flags):
                 s.surface[:] = flags
                 self.halo.refresh(s, ("surface",), FLUID)
                 flags[:] = s.surface
 
-            divergence.inner_set(s.x, s.rho, s.mf, s.ptype, nl.start, nl.nbr, n, self.h, self.a_d, self.dim, inner,
+            divergence.inner_set(s.x, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d, self.dim, inner,
                                  threshold=self.case.fluid.surface_threshold, surface=surface, exchange=swap)
             sel = inner[:n] == 1
             loc["div2_sum"] = float((div[:n][sel] ** 2).sum())
@@ -700,8 +745,16 @@ class Simulation:
         log.info(f"case '{c.case.name}': {self.dim}D, {self.n_total} particles ({n_fluid} fluid), dp = {self.dp:g} m, "
                  f"h = {self.h:g} m" + (f", c_f = {self.c0:g} m/s" if self.has_fluid else "")
                  + f", {comm.size} rank(s) x {self.threads} thread(s), output {out}")
+        thin_of = {b: (axis, T) for b, axis, T, _ in self.thin}
         for b in self.bodies.list:
-            log.info("  " + b.describe() + (f"; {self.bodies.n_fallback} F1st fallback(s)" if b.gradient == "f2nd" else ""))
+            extra = ""
+            if b.index in thin_of:
+                axis, T = thin_of[b.index]
+                extra = (f"; thin plate (T = {T:g} m = {T / self.dp:.3g} dp < 2h = {2 * self.h:g} m, normal along axis "
+                         f"{axis}): fluid pairs across it culled, one-sided boundary with "
+                         f"{int(math.ceil(2 * self.h / T - 1e-9)) - 1} copy layer(s)")
+            log.info("  " + b.describe() + (f"; {self.bodies.n_fallback} F1st fallback(s)" if b.gradient == "f2nd" else "")
+                     + extra)
         if self.restart_step is None:
             self.rates()
             diag.write(self.step, self.t, 0.0, self.diagnostics(), self.bodies.n_fallback)

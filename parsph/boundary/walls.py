@@ -7,6 +7,12 @@ For a wall particle w with fluid neighbours f (Shepard sums over the kernel supp
     no-slip:   vw_w = 2 v_w - sum_f v_f W_wf / sum_f W_wf     (ghost velocity for viscous terms)
     free-slip: vw_w = v_w                                     (the fluid's viscous term skips walls)
 
+Thin plates (parsph.fsi.thin): a structure particle of a thin plate sees fluid on both faces
+through the plate, so the same sums are also made per side, over the fluid particles f with
+sign((x_f - m_i) . n_i) = -1 and +1 (m_i, n_i: the mid-surface point and normal of its thickness
+column): psd[i, side] and vwsd[i, side] are what fluid on that side sees (the fluid kernels look
+them up by the side of the fluid particle); p, rho, vw keep the two-sided values for output.
+
 A wall particle without fluid neighbours keeps p = 0, rho = rho_0. The wall's own velocity
 ``v_w`` enters the continuity equation of the fluid (moving walls, Adami eq. 22-23); ``a_w`` is
 the wall's prescribed acceleration (zero for fixed walls; a structure particle's own acceleration).
@@ -23,21 +29,39 @@ from parsph.sph import smoothing
 
 def build(jit, w_kernel):
     @jit
-    def extrapolate_one(i, x, v, rho, p, vw, a_wall, start, nbr, h, a_d, gvec, c2, rho0, no_slip):
+    def extrapolate_one(i, x, v, rho, p, vw, a_wall, start, nbr, h, a_d, gvec, c2, rho0, no_slip, tn, tm, tT, psd,
+                        vwsd):
         three = x.shape[1] == 3  # vectors as three scalars, z = 0 in 2D (see fluid.wcsph)
         r2max = 4.0 * h * h
+        thin = tT[i] > 0.0
         xi0 = x[i, 0]
         xi1 = x[i, 1]
         xi2 = x[i, 2] if three else 0.0
         b0 = gvec[0] - a_wall[i, 0]
         b1 = gvec[1] - a_wall[i, 1]
         b2 = (gvec[2] - a_wall[i, 2]) if three else 0.0
-        sw = 0.0
-        sp = 0.0
-        srg = 0.0  # (g - a_w) . sum rho_f r_wf W
-        su0 = 0.0
-        su1 = 0.0
-        su2 = 0.0
+        # index 0: fluid on the - side of a thin plate, 1: the + side (a plain wall uses both)
+        sw_0 = 0.0
+        sw_1 = 0.0
+        sp_0 = 0.0
+        sp_1 = 0.0
+        srg_0 = 0.0  # (g - a_w) . sum rho_f r_wf W
+        srg_1 = 0.0
+        su0_0 = 0.0
+        su1_0 = 0.0
+        su2_0 = 0.0
+        su0_1 = 0.0
+        su1_1 = 0.0
+        su2_1 = 0.0
+        if thin:
+            m0 = tm[i, 0]
+            m1 = tm[i, 1]
+            m2 = tm[i, 2] if three else 0.0
+            n0 = tn[i, 0]
+            n1 = tn[i, 1]
+            n2 = tn[i, 2] if three else 0.0
+        else:
+            m0 = m1 = m2 = n0 = n1 = n2 = 0.0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
             dx = xi0 - x[j, 0]
@@ -47,22 +71,51 @@ def build(jit, w_kernel):
             if r2 >= r2max:
                 continue
             wij = w_kernel(np.sqrt(r2), h, a_d)
-            sw += wij
-            sp += p[j] * wij
-            srg += rho[j] * (b0 * dx + b1 * dy + b2 * dz) * wij
-            su0 += v[j, 0] * wij
-            su1 += v[j, 1] * wij
-            if three:
-                su2 += v[j, 2] * wij
+            plus = True
+            if thin:
+                zj = (x[j, 2] - m2) if three else 0.0
+                plus = (x[j, 0] - m0) * n0 + (x[j, 1] - m1) * n1 + zj * n2 >= 0.0
+            if plus:
+                sw_1 += wij
+                sp_1 += p[j] * wij
+                srg_1 += rho[j] * (b0 * dx + b1 * dy + b2 * dz) * wij
+                su0_1 += v[j, 0] * wij
+                su1_1 += v[j, 1] * wij
+                if three:
+                    su2_1 += v[j, 2] * wij
+            else:
+                sw_0 += wij
+                sp_0 += p[j] * wij
+                srg_0 += rho[j] * (b0 * dx + b1 * dy + b2 * dz) * wij
+                su0_0 += v[j, 0] * wij
+                su1_0 += v[j, 1] * wij
+                if three:
+                    su2_0 += v[j, 2] * wij
+        if thin:
+            for sd in range(2):
+                sws = sw_1 if sd == 1 else sw_0
+                if sws > 0.0:
+                    psd[i, sd] = ((sp_1 + srg_1) if sd == 1 else (sp_0 + srg_0)) / sws
+                else:
+                    psd[i, sd] = 0.0
+                if no_slip and sws > 0.0:
+                    vwsd[i, sd, 0] = 2.0 * v[i, 0] - (su0_1 if sd == 1 else su0_0) / sws
+                    vwsd[i, sd, 1] = 2.0 * v[i, 1] - (su1_1 if sd == 1 else su1_0) / sws
+                    if three:
+                        vwsd[i, sd, 2] = 2.0 * v[i, 2] - (su2_1 if sd == 1 else su2_0) / sws
+                else:
+                    for d in range(x.shape[1]):
+                        vwsd[i, sd, d] = v[i, d]
+        sw = sw_0 + sw_1
         if sw > 0.0:
-            pw = (sp + srg) / sw
+            pw = (sp_0 + sp_1 + srg_0 + srg_1) / sw
             p[i] = pw
             rho[i] = rho0 + pw / c2
             if no_slip:
-                vw[i, 0] = 2.0 * v[i, 0] - su0 / sw
-                vw[i, 1] = 2.0 * v[i, 1] - su1 / sw
+                vw[i, 0] = 2.0 * v[i, 0] - (su0_0 + su0_1) / sw
+                vw[i, 1] = 2.0 * v[i, 1] - (su1_0 + su1_1) / sw
                 if three:
-                    vw[i, 2] = 2.0 * v[i, 2] - su2 / sw
+                    vw[i, 2] = 2.0 * v[i, 2] - (su2_0 + su2_1) / sw
                 return
         else:
             p[i] = 0.0
@@ -77,9 +130,11 @@ _extrapolate_one = build(CPU_JIT, smoothing.w)
 
 
 @PARALLEL_JIT
-def extrapolate_walls(x, v, rho, p, vw, a_wall, ptype, start, nbr, n, h, a_d, gvec, c2, rho0, no_slip):
+def extrapolate_walls(x, v, rho, p, vw, a_wall, ptype, start, nbr, n, h, a_d, gvec, c2, rho0, no_slip, tn, tm, tT,
+                      psd, vwsd):
     """Adami extrapolation for every owned wall and structure particle (see module docstring;
     structure particles are moving walls for the fluid, parsph.fsi.coupling)."""
     for i in numba.prange(n):
         if ptype[i] == WALL or ptype[i] == SOLID:
-            _extrapolate_one(i, x, v, rho, p, vw, a_wall, start, nbr, h, a_d, gvec, c2, rho0, no_slip)
+            _extrapolate_one(i, x, v, rho, p, vw, a_wall, start, nbr, h, a_d, gvec, c2, rho0, no_slip, tn, tm, tT,
+                             psd, vwsd)

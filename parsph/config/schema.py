@@ -31,6 +31,11 @@ def _box_errors(lo, hi, dim, dp=None, what="box") -> list[tuple[str, str]]:
     return errs
 
 
+def default_gravity(dim: int) -> tuple[float, ...]:
+    """The gravity of a case without a ``gravity`` key: -9.81 m/s^2 along the last (vertical) axis."""
+    return (0.0,) * (dim - 1) + (-9.81,)
+
+
 @dataclass(frozen=True)
 class CaseInfo:
     name: str = param(required=True, example="my_case", help="case name; default output folder is out/<name>")
@@ -187,6 +192,10 @@ class Structure:
     gradient: Optional[Literal["f1st", "f2nd"]] = param(None, help="deformation gradient (default from preset)")
     hourglass: Optional[Hourglass] = param(None, help="hourglass control (default from preset)")
     riemann: Optional[bool] = param(None, help="Riemann stabilisation RS (default from preset)")
+    thin: Optional[bool] = param(None, help="thin-plate treatment for the fluid (parsph.fsi.thin): fluid pairs "
+                                 "across the plate are culled, each side sees its own extrapolated pressure and a "
+                                 "complete boundary. Default (null): on when the block's smallest extent is below "
+                                 "the kernel support 2h; the plate normal is that smallest extent's axis")
 
     @property
     def scheme(self) -> tuple[str, str, float, bool]:
@@ -297,7 +306,9 @@ class Report:
 class Case:
     case: CaseInfo = param(factory=CaseInfo, help="identification")
     dim: int = param(2, choices=(2, 3), help="spatial dimension")
-    gravity: tuple[float, ...] = param((0.0, -9.81), unit="m/s^2", help="gravity vector")
+    gravity: Optional[tuple[float, ...]] = param(None, unit="m/s^2", help="gravity vector; default (null): -9.81 "
+                                                 "m/s^2 along the last (vertical) axis, [0.0, -9.81] in 2D and "
+                                                 "[0.0, 0.0, -9.81] in 3D")
     particles: Particles = param(factory=Particles, help="resolution")
     fluid: Fluid = param(factory=Fluid, help="fluid properties and scheme")
     fluid_blocks: tuple[FluidBlock, ...] = param((), help="boxes filled with fluid particles")
@@ -311,6 +322,11 @@ class Case:
     run: Run = param(factory=Run, help="execution")
     parallel: Parallel = param(factory=Parallel, help="domain decomposition over MPI ranks and parallel output")
     report: Report = param(factory=Report, help="pass criteria for 'parsph-post report'")
+
+    def __post_init__(self):
+        # the default gravity follows dim: -9.81 m/s^2 along the vertical (last) axis
+        if self.gravity is None:
+            object.__setattr__(self, "gravity", default_gravity(self.dim))
 
     def check(self):
         dim = self.dim

@@ -33,6 +33,18 @@ Boundary particles (walls and structures) enter through one pair function, ``bou
 which the FSI coupling also evaluates (parsph.fsi.coupling), so the fluid-structure forces are
 equal and opposite pair by pair.
 
+Thin plates (parsph.fsi.thin; VALIDATION.md "Thin plates"): a structure particle j of a plate
+thinner than the kernel support (tT_j > 0) is seen from the side sd of fluid particle i
+(sd = [(x_i - m_j) . n_j >= 0], m_j, n_j its mid-surface point and normal) with that side's
+extrapolated pressure psd_j,sd and ghost velocity vwsd_j,sd, rho = rho0 + p/c_f^2, and together
+with n_c = ceil(2h/T) - 1 copies of itself displaced away from i by c T n_j (c = 1..n_c, T the
+plate thickness), which complete the boundary the kernel support needs behind a plate of only
+T/dp layers (the fluid on the far side is culled from the lists, parsph.fsi.thin). A copy
+carries p_c = p_sd + rho_sd (g - a_j) . (x_c - x_j), the Adami hydrostatic extrapolation to its
+position, and enters continuity, pressure and viscous terms like any boundary particle; the
+coupling gives the structure particle the opposite of all of them. Copies are not used by the
+divergence kernels (fluid.divergence): near a plate their boundary sums are incomplete.
+
 Each body reads neighbours and writes only particle i (no atomics), so the same body runs under
 numba.prange and as one CUDA thread per particle.
 """
@@ -74,8 +86,30 @@ def build(jit, f_kernel):
         return ax, ay, az
 
     @jit
+    def thin_side(xi0, xi1, xi2, j, tm, tn, three):
+        """1 if point x_i lies on the + side of thin-plate particle j's mid-surface, else 0."""
+        dn = (xi0 - tm[j, 0]) * tn[j, 0] + (xi1 - tm[j, 1]) * tn[j, 1]
+        if three:
+            dn += (xi2 - tm[j, 2]) * tn[j, 2]
+        return 1 if dn >= 0.0 else 0
+
+    @jit
+    def thin_copy(c, sg, tj, n0, n1, n2, dx, dy, dz, pj, rhoj, b0, b1, b2, rho0, c2):
+        """Copy c of thin-plate particle j, displaced by -sg c T n_j (away from fluid particle i on
+        side sg): the pair vector x_i - x_c, its square, and the copy's extrapolated p and rho."""
+        off = sg * c * tj
+        ddx = dx + off * n0
+        ddy = dy + off * n1
+        ddz = dz + off * n2
+        pc = pj - rhoj * off * (b0 * n0 + b1 * n1 + b2 * n2)
+        return ddx, ddy, ddz, ddx * ddx + ddy * ddy + ddz * ddz, pc, rho0 + pc / c2
+
+    @jit
     def fluid_rates_one(i, x, v, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
-                        diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic):
+                        diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
+        # plates = (aw, tn, tm, tT, psd, vwsd): one tuple, because a call with more than 30
+        # arguments compiles to CALL_FUNCTION_EX, which Numba cannot inline
+        aw, tn, tm, tT, psd, vwsd = plates
         # Vectors are carried as three scalars (z = 0 in 2D): LLVM keeps them in registers,
         # which it cannot do for a[i, d] (a may alias x or v). The dim test is loop invariant.
         three = x.shape[1] == 3
@@ -117,6 +151,37 @@ def build(jit, f_kernel):
             du1 = vi1 - v[j, 1]
             du2 = (vi2 - v[j, 2]) if three else 0.0
             udr = du0 * dx + du1 * dy + du2 * dz
+            if not jfluid and tT[j] > 0.0:
+                # thin plate: this side's pressure and ghost velocity, the particle and its copies
+                sd = thin_side(xi0, xi1, xi2, j, tm, tn, three)
+                sg = 1.0 if sd == 1 else -1.0
+                pj = psd[j, sd]
+                rj = rho0 + pj / (c0 * c0)
+                w0 = vi0 - vwsd[j, sd, 0]
+                w1 = vi1 - vwsd[j, sd, 1]
+                w2 = (vi2 - vwsd[j, sd, 2]) if three else 0.0
+                n0 = tn[j, 0]
+                n1 = tn[j, 1]
+                n2 = tn[j, 2] if three else 0.0
+                b0 = g0 - aw[j, 0]
+                b1 = g1 - aw[j, 1]
+                b2 = (g2 - aw[j, 2]) if three else 0.0
+                tj = tT[j]
+                nc = int(np.ceil(2.0 * h / tj - 1e-9)) - 1
+                for c in range(nc + 1):
+                    ddx, ddy, ddz, rr2, pc, rc = thin_copy(c, sg, tj, n0, n1, n2, dx, dy, dz, pj, rj, b0, b1, b2,
+                                                           rho0, c0 * c0)
+                    if rr2 >= r2max:
+                        break  # copies only move away from i
+                    fc = f_kernel(np.sqrt(rr2), h, a_d)
+                    udc = du0 * ddx + du1 * ddy + du2 * ddz
+                    dri += udc * fc * (mj / rc)
+                    t0, t1, t2 = boundary_pair(ddx, ddy, ddz, rr2, fc, w0, w1, w2, udc, rhoi, rc, pi, pc, mj, h,
+                                               c0, eta2, viscosity, nu, alpha_av, no_slip)
+                    ax += t0
+                    ay += t1
+                    az += t2
+                continue
             dri += udr * fij * vj
             if not jfluid:
                 # walls and structures: the wall's ghost velocity (Adami no-slip) replaces v_j
@@ -153,17 +218,25 @@ def build(jit, f_kernel):
             a[i, 2] = az + g2
         drho[i] = rhoi * dri - 2.0 * delta * h * c0 * diff
 
-    return boundary_pair, fluid_rates_one
+    return boundary_pair, thin_side, thin_copy, fluid_rates_one
 
 
-_boundary_pair, _fluid_rates_one = build(CPU_JIT, smoothing.f)
+_boundary_pair, _thin_side, _thin_copy, _fluid_rates_one = build(CPU_JIT, smoothing.f)
 
 
 @PARALLEL_JIT
 def fluid_rates(x, v, vw, rho, p, m, ptype, start, nbr, n, h, a_d, gvec, c0, rho0,
-                diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic):
-    """a_i and drho_i/dt of every owned fluid particle (module docstring)."""
+                diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
+    """a_i and drho_i/dt of every owned fluid particle (module docstring). ``plates``: the tuple
+    (aw, tn, tm, tT, psd, vwsd) of the thin-plate data (``no_thin_plates`` when there are none)."""
     for i in numba.prange(n):
         if ptype[i] == FLUID:
             _fluid_rates_one(i, x, v, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
-                             diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic)
+                             diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates)
+
+
+def no_thin_plates(n: int, dim: int) -> tuple:
+    """(aw, tn, tm, tT, psd, vwsd) for a particle set without thin plates: the ``plates`` argument
+    of ``fluid_rates`` and ``fsi.coupling.structure_force`` for callers outside Simulation."""
+    return (np.zeros((n, dim)), np.zeros((n, dim)), np.zeros((n, dim)), np.zeros(n), np.zeros((n, 2)),
+            np.zeros((n, 2, dim)))

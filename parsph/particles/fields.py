@@ -26,6 +26,7 @@ class Field:
     name: str
     dtype: type
     kind: str  # "scalar" | "vector" (dim) | "tensor" (dim x dim) | "moment" (dim x max(dim, nb)) | "history"
+    #            | "sides" (2: the - and + side of a thin plate) | "side_vectors" (2 x dim)
     unit: str
     description: str
     roles: frozenset
@@ -41,6 +42,10 @@ class Field:
             return (n, dim, 5 if dim == 2 else 9)
         if self.kind == "history":
             return (n, DHGC_HISTORY)
+        if self.kind == "sides":
+            return (n, 2)
+        if self.kind == "side_vectors":
+            return (n, 2, dim)
         raise ValueError(self.kind)
 
 
@@ -85,6 +90,12 @@ FIELDS: dict[str, Field] = {
         _f("pvem", np.float64, "scalar", "Pa", "VEM pressure -rho c^2 dt <div u>^(k-1)", "output", "work"),
         _f("inner", np.int8, "scalar", "1", "1 for fluid particles in Omega_IN (away from the free surface)", "output"),
         _f("surface", np.int8, "scalar", "1", "1 for free-surface fluid particles (div r below the threshold)", "output"),
+        _f("tn", np.float64, "vector", "1", "thin plate: unit normal of the mid-surface at a structure particle, F^-T N0 normalised (zero off thin plates)", "work"),
+        _f("tm", np.float64, "vector", "m", "thin plate: the mid-surface point of a structure particle's thickness column, x - d0 F N0", "work"),
+        _f("tT", np.float64, "scalar", "m", "thin plate: reference thickness of the plate a structure particle belongs to (0: not a thin plate; derived, not checkpointed)", "work"),
+        _f("td0", np.float64, "scalar", "m", "thin plate: reference offset (X - X_mid).N0 of a structure particle from the mid-surface (derived)", "work"),
+        _f("psd", np.float64, "sides", "Pa", "thin plate: pressure a structure particle presents to the fluid on its - and + side (Adami extrapolation from that side's fluid only)", "output"),
+        _f("vwsd", np.float64, "side_vectors", "m/s", "thin plate: no-slip ghost velocity a structure particle presents on its - and + side", "work"),
         _f("rsB", np.float64, "tensor", "1", "RS prefactor det(F)^2 F^-T", "work"),
         _f("nref", np.int32, "scalar", "1", "reference neighbours of a structure particle (fixed)", "state"),
         _f("pk1", np.float64, "tensor", "Pa", "first Piola-Kirchhoff stress P = F S (structure)", "work"),

@@ -32,6 +32,9 @@ run over the gid-sorted reference rows, so they are identical on any rank count.
 
 The table needs L, G and use2 of the ghost neighbours too (gj): the owner's values arrive by
 halo refresh at every reference build (bodies.Bodies.rebuild).
+The per-row bodies of both passes come from ``build(jit, stress_one, rs_prepare_one)``, so the
+CUDA backend (parsph.cuda.kernels) compiles the same source as one thread per row; ``first_all``
+and ``second_all`` are the CPU drivers (prange over rows).
 Memory: (3 dim + 3) doubles per reference pair (2D: 72 B, ~3.2 kB per particle at 44 pairs).
 """
 from __future__ import annotations
@@ -42,12 +45,10 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from parsph.backend import PARALLEL_JIT, SERIAL_JIT
+from parsph.backend import CPU_JIT, PARALLEL_JIT, SERIAL_JIT
 from parsph.solid import materials, stabilisation, tlsph
 from parsph.sph import smoothing
 
-_stress_one = materials._stress_one
-_rs_prepare_one = stabilisation._rs_prepare_one
 _basis = tlsph._basis
 _w = smoothing.w
 _f = smoothing.f
@@ -146,12 +147,17 @@ def build_table(ref: tlsph.Reference) -> PairTable:
     return t
 
 
-@PARALLEL_JIT
-def first_all(x, start, nbr, gi, q, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho):
-    """Pass 1 of the module docstring for rows 0..n−1: F, hourglass error, S and P, RS B and rho."""
-    dim = x.shape[1]
-    three = dim == 3
-    for i in numba.prange(start.shape[0] - 1):
+def build(jit, stress_one, rs_prepare_one):
+    """Compile the per-particle bodies of the two fused passes with ``jit`` (CPU: ``CPU_JIT``;
+    CUDA: device functions, parsph.cuda.kernels). ``stress_one`` and ``rs_prepare_one`` are the
+    bodies of materials and stabilisation compiled with the same ``jit``. Returns
+    (first_one, second_one); each writes only row i."""
+
+    @jit
+    def first_one(i, x, start, nbr, gi, q, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho):
+        """Pass 1 of the module docstring for row i: F, hourglass error, S and P, RS B and rho."""
+        dim = x.shape[1]
+        three = dim == 3
         f00 = 0.0
         f01 = 0.0
         f02 = 0.0
@@ -205,20 +211,18 @@ def first_all(x, start, nbr, gi, q, we, den, lam, mu, model, rho0, F, S, P, herr
                 e2 = 0.0
             num += we[k] * math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
         herr[i] = num / den[i] if den[i] > 0.0 else 0.0
-        _stress_one(i, F, lam, mu, model, S, P)
-        _rs_prepare_one(i, F, rho0, B, rho)
+        stress_one(i, F, lam, mu, model, S, P)
+        rs_prepare_one(i, F, rho0, B, rho)
 
-
-@PARALLEL_JIT
-def second_all(x, v, start, nbr, gi, gj, q, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc):
-    """Pass 2 of the module docstring: acceleration of rows 0..n−1 (0 where fixed; no gravity)."""
-    dim = x.shape[1]
-    three = dim == 3
-    for i in numba.prange(start.shape[0] - 1):
+    @jit
+    def second_one(i, x, v, start, nbr, gi, gj, q, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc):
+        """Pass 2 of the module docstring for row i: its acceleration (0 where fixed; no gravity)."""
+        dim = x.shape[1]
+        three = dim == 3
         if fixed[i]:
             for a in range(dim):
                 acc[i, a] = 0.0
-            continue
+            return
         pk0 = 0.0
         pk1 = 0.0
         pk2 = 0.0
@@ -306,6 +310,25 @@ def second_all(x, v, start, nbr, gi, gj, q, wh, fr, P, F, alpha, B, rho, rho0, E
         acc[i, 1] = (pk1 + 0.5 * hy + ry) * inv
         if three:
             acc[i, 2] = (pk2 + 0.5 * hz + rz) * inv
+
+    return first_one, second_one
+
+
+_first_one, _second_one = build(CPU_JIT, materials._stress_one, stabilisation._rs_prepare_one)
+
+
+@PARALLEL_JIT
+def first_all(x, start, nbr, gi, q, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho):
+    """Pass 1 of the module docstring for rows 0..n−1: F, hourglass error, S and P, RS B and rho."""
+    for i in numba.prange(start.shape[0] - 1):
+        _first_one(i, x, start, nbr, gi, q, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho)
+
+
+@PARALLEL_JIT
+def second_all(x, v, start, nbr, gi, gj, q, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc):
+    """Pass 2 of the module docstring: acceleration of rows 0..n−1 (0 where fixed; no gravity)."""
+    for i in numba.prange(start.shape[0] - 1):
+        _second_one(i, x, v, start, nbr, gi, gj, q, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc)
 
 
 # One thread for small bodies (a structure sub-step of a few hundred particles costs less than

@@ -200,7 +200,9 @@ def test_structure_two_ranks_bitwise(tmp_path):
 def test_fsi_two_ranks_bitwise(tmp_path):
     """The FSI smoke case (dam break onto a soft plate, sub-cycling, VEM + HPDC) with the slab cut
     through the plate (slabs along x; a high wall cost puts the balanced cut at x ~ 0.15, inside
-    the plate 0.14..0.18): fluid and structure state identical to the last bit."""
+    the plate 0.14..0.18): fluid and structure state identical to the last bit. All the fluid is on
+    rank 0 at the start: the mpio writer must let a rank with no particle of a set take part in
+    the collective writes (it hung there once)."""
     case = CASES / "fsi_smoke_2d.yaml"
     args = ["--set", "parallel.axis=0", "--set", "parallel.wall_cost=5", "--set", "fluid.vem=true",
             "--set", "fluid.hpdc=true"]
@@ -222,3 +224,25 @@ def test_fsi_two_ranks_bitwise(tmp_path):
             if f in sa[name]:
                 assert np.array_equal(sa[name][f], sb[name][f]), (name, f)
     # (diagnostics.csv sums rank partial sums, so its totals agree to round-off, not bitwise)
+
+
+def test_thin_plate_two_ranks_bitwise(tmp_path):
+    """The thin-plate case (a 2-layer rigid plate at x = 0.19..0.21 between two water levels,
+    VEM + HPDC) with the slab cut within 2h of the plate (measured at x = 0.16): the culling of
+    pairs across the plate and the one-sided boundary use only owned and ghost data, so the state
+    is identical to the last bit (parsph.fsi.thin: the decision is ordered by gid)."""
+    case = CASES / "thin_plate_two_levels_2d.yaml"
+    args = ["--set", "parallel.axis=0", "--set", "time.end=0.03", "--set", "fluid.vem=true", "--set", "fluid.hpdc=true"]
+    r1 = run_case(case, args, tmp_path / "one", 1)
+    assert r1.returncode == 0, r1.stderr
+    r2 = run_case(case, args, tmp_path / "two", 2)
+    assert r2.returncode == 0, r2.stderr
+    m = re.search(r"cuts \[([-0-9.e]+)\], owned per rank \[(\d+), (\d+)\]", r2.stdout)
+    assert m and 0.15 < float(m.group(1)) < 0.25, r2.stdout
+    _, ca, sa = read_state(str(newest(tmp_path / "one")))
+    _, cb, sb = read_state(str(newest(tmp_path / "two")))
+    assert ca["step"] == cb["step"] >= 100
+    for name in ("fluid", "wall", "solid"):
+        for f in STATE_FIELDS:
+            if f in sa[name]:
+                assert np.array_equal(sa[name][f], sb[name][f]), (name, f)

@@ -374,3 +374,36 @@ def test_param_declarations():
     with pytest.raises(ValueError):
         param(1.0, min=2.0, max=1.0)
     assert param([1, 2]).default == (1, 2)
+
+
+def test_case_gravity_default_follows_dim():
+    """parsph's own schema: without a gravity key, g = -9.81 m/s^2 along the last axis in 2D and
+    3D (a 3D case used to fail with 'expected 3 components'); an explicit vector is kept and still
+    checked against dim; the resolved case and `parsph defaults` say so."""
+    from parsph.config.schema import Case, default_gravity
+
+    def case(dim, **extra):
+        m = {"case": {"name": "g"}, "dim": dim, "particles": {"dp": 0.1}, "fluid": {"u_ref": 2.0},
+             "fluid_blocks": [{"lo": [0.0] * dim, "hi": [1.0] * dim}], "time": {"end": 1.0}}
+        m.update(extra)
+        return from_mapping(Case, m)
+
+    assert case(2).gravity == (0.0, -9.81) == default_gravity(2)
+    assert case(3).gravity == (0.0, 0.0, -9.81) == default_gravity(3)
+    assert case(3, gravity=None).gravity == (0.0, 0.0, -9.81)
+    assert case(3, gravity=[0.0, -1.0, 0.0]).gravity == (0.0, -1.0, 0.0)
+    assert case(2, gravity=[0, 0]).gravity == (0.0, 0.0)
+    with pytest.raises(ConfigError) as e:
+        case(3, gravity=[0.0, -9.81])
+    assert any(m.startswith("gravity: expected 3 components") for m in e.value.errors)
+    # the resolved case (config_resolved.yaml, HDF5 attributes) holds the vector, and loads back
+    text = dump_yaml(case(3))
+    assert "gravity: [0.0, 0.0, -9.81]" in text
+    assert from_mapping(Case, yaml.safe_load(text)).gravity == (0.0, 0.0, -9.81)
+    # the reference case documents the dim-dependent default
+    ref = defaults_yaml(Case)
+    assert "gravity: null" in ref and "[0.0, 0.0, -9.81] in 3D" in ref
+    # --set dim=3 on a case without gravity gets the 3D default
+    assert from_mapping(Case, {"case": {"name": "g"}, "particles": {"dp": 0.1}, "fluid": {"u_ref": 2.0},
+                               "fluid_blocks": [{"lo": [0, 0, 0], "hi": [1, 1, 1]}], "time": {"end": 1.0}},
+                        overrides=["dim=3"]).gravity == (0.0, 0.0, -9.81)

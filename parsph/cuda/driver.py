@@ -1,0 +1,491 @@
+"""Device-resident stepping: the particle store lives on the GPU between ``upload`` and ``download``.
+
+``DeviceStepper.from_simulation(sim)`` takes an initialised CPU ``Simulation`` (one rank), copies
+its store to the device and then runs ``advance()`` steps that are, call for call, the CPU's
+``Simulation.advance`` (single-rate) or ``Simulation._advance_multirate`` (sub-cycled FSI):
+
+  * neighbour lists: displacement check since the last build (a device max reduction), cell list
+    and CSR list built on the device in (cell, gid) order (parsph.cuda.cells), particles
+    permuted into that order in device memory like the CPU permutes its store, so memory order,
+    ``start`` and ``nbr`` equal the CPU's;
+  * fluid rates (Simulation.fluid_rates): EOS, Adami wall/structure extrapolation, velocity
+    divergence, inner set, delta-SPH rates, VEM, HPDC, the coupling force on the structures;
+  * structure rates (Simulation.structure_rates / bodies.Bodies): the fused TLSPH passes of
+    solid.pairs over compact per-body arrays, constant or dynamic (DHGC) hourglass control, RS,
+    + gravity + the held coupling force; clamped rows get a = 0;
+  * time step: fluid CFL, force and viscous limits, HPDC limit, the structures' CFL (device max
+    reductions; the formulas run on the host with the reduced scalars), time.dt_fixed and the
+    end time through ``Simulation._clip_dt``;
+  * predictor-corrector (stepping.integrator) and, when sub-cycling, the structure sub-steps with
+    vbar and aw at the end of the fluid step.
+Only scalars cross to the host during a step (reduced maxima, the neighbour-list length at a
+rebuild). ``download(sim)`` writes the state back into ``sim`` (store, clock, neighbour and cell
+lists, structure data), after which the CPU can write output, check health or go on stepping.
+
+The pair reference table of the structures (solid.pairs.build_table) is built on the host by the
+Simulation and uploaded once: on one rank it never changes (the gid set of a body is constant).
+
+Not on the device (the stepper refuses such cases with NotImplementedError): prescribed wall
+motion and removal of wall groups (walls.motions: the motion laws are host-side formulas; they
+would need a device evaluation of the expression tree or a per-step upload of the moving rows),
+more than one rank (see "Halo exchange" below), and diagnostics/health/snapshots, which the
+caller does on the CPU after ``download``.
+
+Halo exchange (design for several ranks, one GPU per rank; not wired yet). The CPU Halo
+(parallel.exchange) sends, per neighbour rank, the rows of the owned particles within r_list of
+the slab cut, and appends ghosts after the owned rows. On the device the same row lists (built on
+the device at each list build, like the CPU's send lists, from xb and the slab cuts) drive
+``kernels.k_pack``: every refreshed field, viewed as (N, k), is packed into one contiguous device
+buffer per neighbour, copied to a pinned host buffer, sent with mpi4py (or passed as a device
+buffer with CUDA-aware MPI), and ``kernels.k_unpack`` writes the received rows to the ghost
+range n_owned.. of the same field. Migration at a list build stages whole rows the same way.
+The refresh points are those of Simulation.fluid_rates / structure_rates (x, v, rho before the
+fluid pass; p, rho, vw of walls and structures after the extrapolation; surface flags between the
+inner-set passes; pvem, psi; F, pk1, alpha, rsB, rhos between the structure passes).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import cuda
+
+from parsph.cuda import kernels as K
+from parsph.cuda.cells import DeviceCells, REDUCE_STRIDE
+from parsph.fluid import divergence, wcsph
+from parsph.particles.fields import SOLID
+from parsph.solid import stabilisation
+from parsph.stepping import timestep
+
+# store fields kept on the device (everything the step reads or writes)
+BASE_FIELDS = ("gid", "ptype", "x", "v", "rho", "p", "vw", "a", "drho", "m", "mf", "aw", "fixed", "xb",
+               "x0", "v0", "rho0", "inner")
+FSI_FIELDS = ("afsi", "vbar")
+DIV_FIELDS = ("divu", "psi", "psi0", "dpsi", "pvem", "surface")
+
+
+@K.KERNEL_JIT
+def k_gather_rows(src, order, dst, n):
+    """dst[k, :] = src[order[k], :] (fields viewed as (N, k))."""
+    k = cuda.grid(1)
+    if k < n:
+        j = order[k]
+        for c in range(src.shape[1]):
+            dst[k, c] = src[j, c]
+
+
+@K.KERNEL_JIT
+def k_inverse(order, inv, n):
+    k = cuda.grid(1)
+    if k < n:
+        inv[order[k]] = k
+
+
+@K.KERNEL_JIT
+def k_remap(idx, inv, n):
+    r = cuda.grid(1)
+    if r < n:
+        idx[r] = inv[idx[r]]
+
+
+@K.KERNEL_JIT
+def k_copy_vec(src, dst, n):
+    i = cuda.grid(1)
+    if i < n:
+        for d in range(src.shape[1]):
+            dst[i, d] = src[i, d]
+
+
+def _as2d(a):
+    n = a.shape[0]
+    k = int(np.prod(a.shape[1:])) if a.ndim > 1 else 1
+    return a.reshape(n, k)
+
+
+def device_max(values, n: int) -> float:
+    """max(values[:n]) of non-negative float64 device values (0 for n = 0): a strided device
+    pass, then the REDUCE_STRIDE partials on the host. Exact (a maximum)."""
+    if n == 0:
+        return 0.0
+    stride = min(REDUCE_STRIDE, n)
+    part = cuda.device_array(stride, dtype=np.float64)
+    K.launch(K.k_strided_max, stride, values, n, stride, part)
+    return float(part.copy_to_host().max())
+
+
+class DeviceBody:
+    """One structure's compact device arrays (owned rows of the body, in gid order)."""
+
+    def __init__(self, b, store, dim):
+        self.b = b
+        n = b.n_own
+        self.n = n
+        own = b.idx[:n]
+        t, ref = b.pairs, b.ref
+        up = cuda.to_device
+        self.idx = up(np.ascontiguousarray(own.astype(np.int64)))
+        self.start = up(ref.start)
+        self.nbr = up(ref.nbr)
+        self.gi, self.gj, self.q = up(t.gi), up(t.gj), up(t.q)
+        self.wh, self.we, self.fr, self.den = up(t.wh), up(t.we), up(t.fr), up(t.den)
+        self.lam, self.mu, self.rho0a = up(b.lama[:n]), up(b.mua[:n]), up(b.rho0a[:n])
+        self.fixed = up(store.fixed[own].astype(np.bool_))
+        self.hist = up(np.ascontiguousarray(store.hghist[own].T))
+        shape3 = (n, dim, dim)
+        self.F = cuda.device_array(shape3)
+        self.S = cuda.device_array(shape3)
+        self.P = cuda.device_array(shape3)
+        self.B = cuda.device_array(shape3)
+        self.herr = cuda.device_array(n)
+        self.rho = cuda.device_array(n)
+        self.alpha = cuda.device_array(n)
+        self.acc = cuda.device_array((n, dim))
+        self.xc = cuda.device_array((n, dim))
+        self.vc = cuda.device_array((n, dim))
+        self.xs0 = cuda.device_array((n, dim))
+        self.vs0 = cuda.device_array((n, dim))
+        self.speed2 = cuda.device_array(max(n, 1))
+
+    def arrays(self):
+        return [a for a in vars(self).values() if hasattr(a, "copy_to_host")]
+
+
+class DeviceStepper:
+    """The CPU Simulation's step on the device (module docstring)."""
+
+    def __init__(self, sim, reorder: bool = True):
+        if sim.comm.size != 1:
+            raise NotImplementedError("the CUDA stepper runs one rank for now (halo exchange through host "
+                                      "buffers is designed in parsph.cuda.driver but not wired)")
+        if getattr(sim, "thin", None):
+            raise NotImplementedError("thin plates (parsph.fsi.thin: plate geometry and list culling run on the host) "
+                                      "are not available on the CUDA backend yet; set structures[k].thin: false")
+        if sim.motions:
+            raise NotImplementedError("walls.motions (prescribed wall motion) is not available on the CUDA backend yet")
+        self.sim = sim
+        self.reorder = reorder
+        self.dim = sim.dim
+        self.builds = 0
+        self.upload()
+
+    @classmethod
+    def from_simulation(cls, sim, reorder: bool = True) -> "DeviceStepper":
+        return cls(sim, reorder)
+
+    # ------------------------------------------------------------------ state transfer
+    def _field_names(self):
+        sim = self.sim
+        names = list(BASE_FIELDS)
+        if sim.bodies:
+            names += FSI_FIELDS
+        if sim.case.fluid.vem or sim.case.fluid.hpdc:
+            names += DIV_FIELDS
+        return names
+
+    def upload(self) -> None:
+        sim, s = self.sim, self.sim.store
+        if s.n != s.n_owned:
+            raise RuntimeError("upload: the store holds ghosts (one rank expected)")
+        self.n = s.n_owned
+        n, dim = self.n, self.dim
+        self.d = {k: cuda.to_device(np.ascontiguousarray(s.arrays[k])) for k in self._field_names()}
+        self.gvec = cuda.to_device(np.ascontiguousarray(sim.gvec))
+        self.div = cuda.device_array(n)
+        self.acc = cuda.device_array((n, dim))
+        self.vfl = cuda.device_array((n, dim)) if sim.subcycle else None
+        self.scr1 = cuda.device_array(n)
+        self.scr2 = cuda.device_array(n)
+        self.dummy_f = cuda.device_array(1)
+        # thin plates (parsph.fsi.thin) are refused in __init__: tT = 0 everywhere keeps the bodies
+        # on their plain-boundary branch, and the other plate arrays are never read
+        self.tT = cuda.to_device(np.zeros(n))
+        self.tn = cuda.device_array((1, dim))
+        self.tm = cuda.device_array((1, dim))
+        self.psd = cuda.device_array((1, 2))
+        self.vwsd = cuda.device_array((1, 2, dim))
+        self.cells = DeviceCells(sim.cells.origin, sim.cells.cs, sim.r_list, dim)
+        self.bodies = [DeviceBody(b, s, dim) for b in sim.bodies.list if b.n_own > 0]
+        self.dhgc_k = sim.bodies.dhgc_k
+        # the CPU store is in the order of its last list build, which is the list the run uses:
+        # rebuild the same list on the device from the same xb (no displacement check here)
+        self._build(set_xb=False)
+        self.builds = 0
+
+    def download(self, sim=None) -> None:
+        """Write the device state into ``sim`` (default: the one uploaded from)."""
+        sim = sim or self.sim
+        s = sim.store
+        s.drop_ghosts()
+        gid = self.d["gid"].copy_to_host()
+        pos = np.empty(int(s.gid.max()) + 1, np.int64)
+        pos[s.gid] = np.arange(s.n)
+        s.permute(pos[gid])  # host store in the device's memory order
+        for k, a in self.d.items():
+            s.arrays[k][...] = a.copy_to_host()
+        for db in self.bodies:
+            b = db.b
+            own = db.idx.copy_to_host()
+            s.F[own] = db.F.copy_to_host()
+            s.pk1[own] = db.P.copy_to_host()
+            s.herr[own] = db.herr.copy_to_host()
+            s.alpha[own] = db.alpha.copy_to_host()
+            s.rsB[own] = db.B.copy_to_host()
+            s.rhos[own] = db.rho.copy_to_host()
+            s.hghist[own] = db.hist.copy_to_host().T
+            b.idx = own
+        # lists and cells as the CPU would hold them after the same builds
+        c = self.cells
+        sim.cells.coords = c.coords.copy_to_host()
+        sim.cells.order = c.order.copy_to_host()
+        sim.cells.cell_start = c.cell_start.copy_to_host()
+        sim.cells.cmin, sim.cells.ncell = c.cmin_h.copy(), c.ncell_h.copy()
+        sim.nlist.start = c.start.copy_to_host()
+        sim.nlist.nbr = c.nbr[: c.n_entries].copy_to_host() if c.n_entries else np.zeros(0, np.int32)
+        sim.solid_rows = np.flatnonzero(s.ptype == SOLID)
+        sim._fluid_rows = np.flatnonzero(s.ptype[: s.n_owned] == 0)
+        sim._div = np.zeros(s.n)
+        sim._acc = np.zeros((s.n, self.dim))
+        if sim.bodies:
+            sim.bodies.rebuild(s, sim.comm, sim.halo)  # compact indices of the new memory order (same reference data)
+        sim.bodies.dhgc_k = self.dhgc_k
+        sim.builds += self.builds
+        self.builds = 0
+
+    def nbytes(self) -> int:
+        """Device memory held by the stepper (particle fields, work arrays, lists, structures)."""
+        arrs = list(self.d.values()) + [self.div, self.acc, self.scr1, self.scr2]
+        if self.vfl is not None:
+            arrs.append(self.vfl)
+        for db in self.bodies:
+            arrs += db.arrays()
+        return int(sum(a.nbytes for a in arrs)) + self.cells.nbytes()
+
+    # ------------------------------------------------------------------ neighbours
+    def _build(self, set_xb: bool = True) -> None:
+        d, n = self.d, self.n
+        if set_xb:
+            K.launch(k_copy_vec, n, d["x"], d["xb"], n)
+        order = self.cells.sort(d["xb"], d["gid"], n)
+        if self.reorder:
+            for k in list(d):
+                src = d[k]
+                dst = cuda.device_array(src.shape, dtype=src.dtype)
+                K.launch(k_gather_rows, n, _as2d(src), order, _as2d(dst), n)
+                d[k] = dst
+            coords = cuda.device_array(self.cells.coords.shape, dtype=np.int64)
+            K.launch(k_gather_rows, n, self.cells.coords, order, coords, n)
+            self.cells.permuted(coords, n)
+            if self.bodies:
+                inv = cuda.device_array(n, dtype=np.int64)
+                K.launch(k_inverse, n, order, inv, n)
+                for db in self.bodies:
+                    K.launch(k_remap, db.n, db.idx, inv, db.n)
+        self.cells.build_list(d["xb"], d["ptype"], n)
+        self.builds += 1
+
+    def ensure_neighbours(self) -> None:
+        d, n = self.d, self.n
+        K.launch(K.k_displacement2, n, d["x"], d["xb"], n, self.scr1)
+        disp = device_max(self.scr1, n) ** 0.5
+        if disp > self.sim.skin_limit:
+            self._build()
+
+    # ------------------------------------------------------------------ rates
+    def fluid_rates(self) -> None:
+        sim = self.sim
+        if not sim.has_fluid:
+            return
+        c, fl = sim.case, sim.case.fluid
+        d, n = self.d, self.n
+        cl = self.cells
+        start, nbr = cl.start, cl.nbr
+        h, a_d = sim.h, sim.a_d
+        v = d["v"]
+        if sim.subcycle:
+            K.launch(K.k_fluid_velocity, n, d["v"], d["vbar"], d["ptype"], n, self.vfl)
+            v = self.vfl
+        K.launch(K.k_eos, n, d["rho"], d["p"], d["ptype"], n, sim.c2, sim.rho0)
+        no_slip = c.walls.slip == "no_slip"
+        K.launch(K.k_walls, n, d["x"], v, d["rho"], d["p"], d["vw"], d["aw"], d["ptype"], start, nbr, n, h, a_d,
+                 self.gvec, sim.c2, sim.rho0, no_slip, self.tn, self.tm, self.tT, self.psd, self.vwsd)
+        plates = (d["aw"], self.tn, self.tm, self.tT, self.psd, self.vwsd)
+        visc = wcsph.VISCOSITY[fl.viscosity]
+        mf = d["mf"]
+        if fl.vem or fl.hpdc:
+            K.launch(K.k_velocity_divergence, n, d["x"], v, d["rho"], mf, d["ptype"], start, nbr, n, h, a_d, self.div)
+        if fl.vem:
+            thr = fl.surface_threshold if fl.surface_threshold is not None else divergence.DIV_R_THRESHOLD[self.dim]
+            K.launch(K.k_free_surface, n, d["x"], d["rho"], mf, d["ptype"], start, nbr, n, h, a_d, float(thr),
+                     d["surface"])
+            K.launch(K.k_inner_from_surface, n, d["x"], d["ptype"], d["surface"], start, nbr, n, h, d["inner"])
+        K.launch(K.k_fluid_rates, n, d["x"], v, d["vw"], d["rho"], d["p"], mf, d["ptype"], start, nbr, n, h, a_d,
+                 self.gvec, sim.c0, sim.rho0, wcsph.DIFFUSION[fl.diffusion], fl.delta, visc, fl.nu, fl.alpha,
+                 no_slip, d["a"], d["drho"], d["inner"], bool(fl.vem), plates)
+        pvem = d["pvem"] if (fl.vem or fl.hpdc) else self.dummy_f
+        psi = d["psi"] if (fl.vem or fl.hpdc) else self.dummy_f
+        if fl.vem:
+            K.launch(K.k_vem_pressure, n, d["rho"], d["divu"], sim.c0, sim.dt, d["ptype"], n, d["pvem"])
+            K.launch(K.k_vem_acceleration, n, d["x"], d["rho"], mf, d["ptype"], d["pvem"], d["inner"], start, nbr, n,
+                     h, a_d, self.acc)
+            K.launch(K.k_add_fluid, n, d["a"], self.acc, d["ptype"], n)
+        if fl.hpdc:
+            K.launch(K.k_hpdc_acceleration, n, d["x"], d["rho"], mf, d["ptype"], d["psi"], start, nbr, n, h, a_d,
+                     self.acc)
+            K.launch(K.k_add_fluid, n, d["a"], self.acc, d["ptype"], n)
+            K.launch(K.k_hpdc_rate, n, d["psi"], self.div, d["p"], d["rho"], d["ptype"], n, sim.c0, fl.hpdc_kp, h,
+                     d["dpsi"])
+        if sim.bodies:
+            K.launch(K.k_structure_force, n, d["x"], v, d["vw"], d["rho"], d["p"], mf, d["m"], d["ptype"], start, nbr,
+                     n, h, a_d, sim.c0, visc, fl.nu, fl.alpha, no_slip, d["inner"], bool(fl.vem), pvem,
+                     bool(fl.vem), psi, bool(fl.hpdc), d["afsi"], sim.rho0, self.gvec, plates)
+
+    def structure_rates(self, push_history: bool = False) -> None:
+        d = self.d
+        for db in self.bodies:
+            b, m = db.b, db.n
+            K.launch(K.k_gather_vec, m, d["x"], db.idx, db.xc, m)
+            K.launch(K.k_first, m, db.xc, db.start, db.nbr, db.gi, db.q, db.we, db.den, db.lam, db.mu, b.model,
+                     db.rho0a, db.F, db.S, db.P, db.herr, db.B, db.rho, m)
+            if b.hg_kind == "constant":
+                K.launch(K.k_fill, m, db.alpha, float(b.hg_alpha), m)
+            elif b.hg_kind == "dynamic":
+                K.launch(K.k_dhgc, m, db.herr, db.hist, self.dhgc_k, stabilisation.DHGC_ALPHA_MIN,
+                         stabilisation.DHGC_ALPHA_MAX, stabilisation.DHGC_E_FLOOR, bool(push_history), db.alpha, m)
+            else:
+                K.launch(K.k_fill, m, db.alpha, 0.0, m)
+            K.launch(K.k_gather_vec, m, d["v"], db.idx, db.vc, m)
+            K.launch(K.k_second, m, db.xc, db.vc, db.start, db.nbr, db.gi, db.gj, db.q, db.wh, db.fr, db.P, db.F,
+                     db.alpha, db.B, db.rho, b.rho0, b.E, b.c_p, b.hg_kind != "none", bool(b.riemann), db.fixed,
+                     db.acc, m)
+            K.launch(K.k_solid_acceleration, m, db.acc, self.gvec, d["afsi"], db.idx, db.fixed, d["a"], m)
+        if push_history and self.sim.bodies:
+            self.dhgc_k += 1
+
+    def rates(self, push_history: bool = False) -> None:
+        self.fluid_rates()
+        if self.sim.bodies:
+            self.structure_rates(push_history)
+
+    # ------------------------------------------------------------------ time step
+    def fluid_dt(self) -> float:
+        sim, c = self.sim, self.sim.case
+        d, n = self.d, self.n
+        dt = math.inf
+        if sim.has_fluid:
+            K.launch(K.k_fluid_extremes, n, d["v"], d["a"], d["ptype"], n, self.scr1, self.scr2)
+            vmax = math.sqrt(device_max(self.scr1, n))
+            amax = math.sqrt(device_max(self.scr2, n))
+            dt = timestep.fluid_dt(sim.h, sim.c0, c.time.cfl, vmax, amax, c.fluid.nu, c.fluid.viscosity == "laminar",
+                                   c.time.dt_max)
+            if c.fluid.hpdc:
+                K.launch(K.k_pressure_speed2, n, d["p"], d["rho"], d["ptype"], n, self.scr1)
+                smax = c.fluid.hpdc_kp * math.sqrt(device_max(self.scr1, n))
+                hdt = sim.h / smax if smax > 0.0 else math.inf
+                dt = min(dt, c.time.cfl * hdt)
+        elif c.time.dt_max is not None:
+            dt = c.time.dt_max
+        return dt
+
+    def structure_dt(self) -> float:
+        """bodies.Bodies.time_step: min over bodies of cfl h / (c_p + max |v|)."""
+        sim = self.sim
+        dt = math.inf
+        for db in self.bodies:
+            K.launch(K.k_speed2_rows, db.n, self.d["v"], db.idx, db.n, db.speed2)
+            vmax = float(np.sqrt(device_max(db.speed2, db.n)))
+            dt = min(dt, sim.case.time.cfl * sim.h / (db.b.c_p + vmax))
+        return dt
+
+    # ------------------------------------------------------------------ integration
+    def _stage(self, stage: int, dt: float) -> None:
+        fl = self.sim.case.fluid
+        if not (fl.vem or fl.hpdc):
+            return
+        d, n = self.d, self.n
+        fac = 0.0 if stage == 0 else (0.5 * dt if stage == 1 else dt)
+        K.launch(K.k_psi_stage, n, d["psi"], d["psi0"], d["dpsi"], d["divu"], self.div, d["ptype"], n, stage, fac,
+                 bool(fl.hpdc))
+
+    def advance(self) -> None:
+        """One step, as Simulation.advance (or _advance_multirate when sub-cycling)."""
+        sim = self.sim
+        if sim.subcycle:
+            return self._advance_multirate()
+        d, n = self.d, self.n
+        self.ensure_neighbours()
+        self.rates(push_history=True)
+        dt = self.fluid_dt()
+        if sim.bodies:
+            dt = min(dt, self.structure_dt())
+        dt = sim._clip_dt(dt)
+        sim.dt = dt
+        hdt = 0.5 * dt
+        K.launch(K.k_save_start, n, d["x"], d["v"], d["rho"], d["x0"], d["v0"], d["rho0"], n, d["ptype"], d["fixed"],
+                 K.BOTH)
+        self._stage(0, dt)
+        K.launch(K.k_predict, n, d["x"], d["v"], d["rho"], d["x0"], d["v0"], d["rho0"], d["a"], d["drho"],
+                 d["ptype"], d["fixed"], n, hdt, K.BOTH)
+        self._stage(1, dt)
+        self.ensure_neighbours()
+        self.rates()
+        K.launch(K.k_correct, n, d["x"], d["v"], d["rho"], d["x0"], d["v0"], d["rho0"], d["a"], d["drho"],
+                 d["ptype"], d["fixed"], n, dt, hdt, K.BOTH)
+        self._stage(2, dt)
+        if sim.bodies and sim.has_fluid and dt > 0:
+            for db in self.bodies:
+                K.launch(K.k_rows_accel, db.n, d["v"], d["v0"], db.idx, dt, d["aw"], db.n)
+        sim.t += dt
+        sim.step += 1
+
+    def _advance_multirate(self) -> None:
+        sim, c = self.sim, self.sim.case
+        d, n = self.d, self.n
+        self.ensure_neighbours()
+        self.fluid_rates()
+        dt = sim._clip_dt(self.fluid_dt())
+        sim.dt = dt
+        hdt = 0.5 * dt
+        F = K.FLUID_ONLY
+        K.launch(K.k_save_start, n, d["x"], d["v"], d["rho"], d["x0"], d["v0"], d["rho0"], n, d["ptype"], d["fixed"], F)
+        self._stage(0, dt)
+        K.launch(K.k_predict, n, d["x"], d["v"], d["rho"], d["x0"], d["v0"], d["rho0"], d["a"], d["drho"],
+                 d["ptype"], d["fixed"], n, hdt, F)
+        self._stage(1, dt)
+        self.ensure_neighbours()
+        self.fluid_rates()
+        K.launch(K.k_correct, n, d["x"], d["v"], d["rho"], d["x0"], d["v0"], d["rho0"], d["a"], d["drho"],
+                 d["ptype"], d["fixed"], n, dt, hdt, F)
+        self._stage(2, dt)
+        if self.bodies:
+            for db in self.bodies:
+                K.launch(K.k_gather_vec, db.n, d["x"], db.idx, db.xs0, db.n)
+                K.launch(K.k_gather_vec, db.n, d["v"], db.idx, db.vs0, db.n)
+            dts = self.structure_dt()
+            nsub = max(1, int(math.ceil(dt / dts - 1e-9)))
+            if nsub > c.fsi.max_substeps:
+                raise RuntimeError(f"the fluid step {dt:.3e} s needs {nsub} structure sub-steps of {dts:.3e} s, more "
+                                   f"than fsi.max_substeps = {c.fsi.max_substeps}")
+            h = dt / nsub
+            hh = 0.5 * h
+            sim.substeps = nsub
+            for _ in range(nsub):
+                for db in self.bodies:
+                    K.launch(K.k_save_rows, db.n, d["x"], d["v"], d["x0"], d["v0"], db.idx, db.n)
+                self.structure_rates(push_history=True)
+                for db in self.bodies:
+                    K.launch(K.k_predict_rows, db.n, d["x"], d["v"], d["x0"], d["v0"], d["a"], d["fixed"], db.idx, hh,
+                             db.n)
+                self.structure_rates()
+                for db in self.bodies:
+                    K.launch(K.k_correct_rows, db.n, d["x"], d["v"], d["x0"], d["v0"], d["a"], d["fixed"], db.idx, h,
+                             hh, db.n)
+            if dt > 0:
+                for db in self.bodies:
+                    K.launch(K.k_rows_rate, db.n, d["x"], d["v"], db.xs0, db.vs0, db.idx, dt, d["vbar"], d["aw"], db.n)
+        sim.t += dt
+        sim.step += 1
+
+    def run_steps(self, steps: int) -> None:
+        for _ in range(int(steps)):
+            self.advance()
+        cuda.synchronize()

@@ -1,0 +1,276 @@
+"""Thin plates: structures thinner than the kernel support (VALIDATION.md "Thin plates").
+
+A plate of thickness T < 2h (cases 3 and 5: 4 mm at dp = 0.002 is two particles thick) has two
+problems as a plain moving wall: fluid particles on opposite faces are within 2h of each other
+and would interact through it, and a fluid particle sees only T/dp boundary layers where the
+kernel support needs about 2h/dp. The treatment here:
+
+1. Mid-surface and normal (``plate_geometry``). Each thin body has a reference normal axis N0
+   (the axis of its block's smallest extent) and reference mid-plane X_mid. Structure particle k,
+   at reference offset d0_k = (X_k - X_mid).N0 from it, carries the current normal and mid-surface
+   point of its thickness column
+
+       n_k = F_k^-T N0 / |F_k^-T N0|          (Nanson: the normal of the deformed mid-surface)
+       m_k = x_k - d0_k F_k N0                 (the material line through the thickness, mapped by F)
+
+2. Culling (``cull``). A pair (i, j) of non-thin particles (fluid-fluid, fluid-wall) is dropped
+   when its segment crosses the mid-surface patch of a thin particle k: d_i = (x_i - m_k).n_k and
+   d_j have opposite signs, and the crossing point p = x_a + d_a/(d_a - d_b) (x_b - x_a) lies within
+   R of m_k tangentially (R = 0.6 dp in 2D, 0.75 dp in 3D: half the spacing of the columns with a
+   margin, the half-diagonal of a square patch in 3D). The candidates k are the thin particles
+   within 2h of both x_i and x_j: every such k is within the cell search of i and of j and present
+   (owned or ghost) on any rank that owns i or j, and the pair is ordered by gid (a = lower gid),
+   so the decision is the same for (i, j) and (j, i) and on any rank count (bitwise 1 = N ranks).
+   They are found through the cell list of the last build, so wall rows (whose lists hold fluid
+   only) cull their fluid neighbours across a plate too (a floor under a plate root).
+   Only pairs closer than 2h matter; pairs in the list skin are kept untested.
+3. One-sided boundary (boundary.walls, fluid.wcsph, fsi.coupling). A thin particle's Adami
+   pressure and ghost velocity are extrapolated per side from that side's fluid, and a fluid
+   particle sees it, with its side's values, plus ceil(2h/T) - 1 copies displaced away from it by
+   multiples of T n_k: a boundary 2h thick on each face.
+
+Known limits: near the free end (tip) the patch tolerance R culls pairs up to R - dp/2 beyond it,
+and the copies make the tip look up to 2h thick to fluid flowing over it; the divergence kernels
+(VEM, HPDC, surface detection) see the culled lists but not the copies.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from parsph.backend import PARALLEL_JIT
+from parsph.particles.fields import SOLID
+
+
+def thin_bodies(case, h: float) -> list[tuple[int, int, float, float]]:
+    """(body index, normal axis, thickness T, mid-plane coordinate) of every thin structure."""
+    out = []
+    for b, st in enumerate(case.structures):
+        ext = [hi - lo for lo, hi in zip(st.lo, st.hi)]
+        axis = int(np.argmin(ext))
+        T = float(ext[axis])
+        # a block of n layers has extent n dp (up to round-off): 4 layers at h = 2 dp are not thin
+        thin = st.thin if st.thin is not None else T < 2.0 * h * (1.0 - 1e-9)
+        if thin:
+            out.append((b, axis, T, 0.5 * (st.lo[axis] + st.hi[axis])))
+    return out
+
+
+def reference_fields(ptype, body, X, bodies: list[tuple[int, int, float, float]]) -> tuple[np.ndarray, np.ndarray]:
+    """(tT, td0) per particle from the body table: thickness (0 off thin plates) and reference
+    offset from the mid-plane (derived data: computed at start and restart, not checkpointed)."""
+    tT = np.zeros(len(ptype))
+    td0 = np.zeros(len(ptype))
+    for b, axis, T, mid in bodies:
+        rows = np.flatnonzero((ptype == SOLID) & (body == b))
+        tT[rows] = T
+        td0[rows] = X[rows, axis] - mid
+    return tT, td0
+
+
+def axes_array(bodies, nbody: int) -> np.ndarray:
+    """Normal axis per body index (-1: not thin)."""
+    a = np.full(max(nbody, 1), -1, np.int64)
+    for b, axis, _, _ in bodies:
+        a[b] = axis
+    return a
+
+
+@PARALLEL_JIT
+def plate_geometry(x, F, body, ptype, tT, td0, axes, n, tn, tm):
+    """n_k and m_k (module docstring) of the owned thin-plate particles; F of a particle whose
+    deformation gradient is not yet computed (det F <= 0) is taken as the identity."""
+    dim = x.shape[1]
+    for k in numba.prange(n):
+        if ptype[k] != SOLID or tT[k] <= 0.0:
+            continue
+        a = axes[body[k]]
+        if dim == 2:
+            f00 = F[k, 0, 0]
+            f01 = F[k, 0, 1]
+            f10 = F[k, 1, 0]
+            f11 = F[k, 1, 1]
+            if f00 * f11 - f01 * f10 <= 0.0:
+                f00 = 1.0
+                f01 = 0.0
+                f10 = 0.0
+                f11 = 1.0
+            # cof(F) N0 (proportional to F^-T N0 for det F > 0); F N0 = column a of F
+            if a == 0:
+                c0 = f11
+                c1 = -f01
+                g0 = f00
+                g1 = f10
+            else:
+                c0 = -f10
+                c1 = f00
+                g0 = f01
+                g1 = f11
+            nn = np.sqrt(c0 * c0 + c1 * c1)
+            tn[k, 0] = c0 / nn
+            tn[k, 1] = c1 / nn
+            tm[k, 0] = x[k, 0] - td0[k] * g0
+            tm[k, 1] = x[k, 1] - td0[k] * g1
+        else:
+            M = np.empty((3, 3))
+            for r in range(3):
+                for c in range(3):
+                    M[r, c] = F[k, r, c]
+            det = (M[0, 0] * (M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1]) - M[0, 1] * (M[1, 0] * M[2, 2] - M[1, 2] * M[2, 0])
+                   + M[0, 2] * (M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0]))
+            if det <= 0.0:
+                for r in range(3):
+                    for c in range(3):
+                        M[r, c] = 1.0 if r == c else 0.0
+            # cofactor column a: cof(F)_{r a} = (F^-T det F)_{r a}
+            nv = np.empty(3)
+            for r in range(3):
+                r1 = (r + 1) % 3
+                r2 = (r + 2) % 3
+                a1 = (a + 1) % 3
+                a2 = (a + 2) % 3
+                nv[r] = M[r1, a1] * M[r2, a2] - M[r1, a2] * M[r2, a1]
+            nn = np.sqrt(nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2])
+            for r in range(3):
+                tn[k, r] = nv[r] / nn
+                tm[k, r] = x[k, r] - td0[k] * M[r, a]
+
+
+@numba.njit(cache=True, inline="always")
+def _crosses(x, gid, tn, tm, i, j, k, r2tan):
+    """True if segment x_i x_j crosses thin particle k's mid-surface patch (module docstring)."""
+    dim = x.shape[1]
+    a = i
+    b = j
+    if gid[j] < gid[i]:
+        a = j
+        b = i
+    da = 0.0
+    db = 0.0
+    for d in range(dim):
+        da += (x[a, d] - tm[k, d]) * tn[k, d]
+        db += (x[b, d] - tm[k, d]) * tn[k, d]
+    if not ((da < 0.0 and db > 0.0) or (da > 0.0 and db < 0.0)):
+        return False
+    t = da / (da - db)
+    qn = 0.0
+    q2 = 0.0
+    for d in range(dim):
+        q = x[a, d] + t * (x[b, d] - x[a, d]) - tm[k, d]
+        q2 += q * q
+        qn += q * tn[k, d]
+    return q2 - qn * qn <= r2tan
+
+
+@numba.njit(cache=True, inline="always")
+def _dist2(x, i, j):
+    r2 = 0.0
+    for d in range(x.shape[1]):
+        t = x[i, d] - x[j, d]
+        r2 += t * t
+    return r2
+
+
+@numba.njit(cache=True)
+def _thin_cells(coords, ptype, tT, cmin, ncell, ntot):
+    """1 for every cell (of the rank's window) holding a thin-plate particle."""
+    flag = np.zeros(ntot, np.int8)
+    dim = coords.shape[1]
+    for k in range(coords.shape[0]):
+        if ptype[k] == SOLID and tT[k] > 0.0:
+            key = 0
+            for d in range(dim - 1, -1, -1):
+                key = key * ncell[d] + (coords[k, d] - cmin[d])
+            flag[key] = 1
+    return flag
+
+
+@numba.njit(cache=True, inline="always")
+def _candidates(i, x, ptype, tT, coords, order, cell_start, cmin, ncell, cflag, r2max, buf, fill):
+    """Thin-plate particles within 2h of x_i, found in the 3^dim cells around i's cell (the cell
+    list of the last build: as for the neighbour list, every particle within 2h now is there);
+    written to buf when ``fill``. Returns their number."""
+    three = x.shape[1] == 3
+    noff = 27 if three else 9
+    cnt = 0
+    for o in range(noff):
+        c0 = coords[i, 0] + o % 3 - 1 - cmin[0]
+        c1 = coords[i, 1] + (o // 3) % 3 - 1 - cmin[1]
+        if c0 < 0 or c0 >= ncell[0] or c1 < 0 or c1 >= ncell[1]:
+            continue
+        key = c0 + ncell[0] * c1
+        if three:
+            c2 = coords[i, 2] + o // 9 - 1 - cmin[2]
+            if c2 < 0 or c2 >= ncell[2]:
+                continue
+            key += ncell[0] * ncell[1] * c2
+        if cflag[key] == 0:
+            continue
+        for q in range(cell_start[key], cell_start[key + 1]):
+            k = order[q]
+            if ptype[k] == SOLID and tT[k] > 0.0 and _dist2(x, i, k) < r2max:
+                if fill:
+                    buf[cnt] = k
+                cnt += 1
+    return cnt
+
+
+@PARALLEL_JIT
+def _cull_count_or_fill(x, gid, ptype, tT, tn, tm, start, nbr, n, r2max, r2tan, coords, order, cell_start, cmin,
+                        ncell, cflag, cstart, out, fill):
+    empty = np.empty(0, np.int64)
+    for ii in numba.prange(n):
+        i = np.int64(ii)  # the prange index may be unsigned: int64 + uint64 would unify to float64
+        base = cstart[i] if fill else 0
+        ithin = ptype[i] == SOLID and tT[i] > 0.0
+        nk = 0
+        cand = empty
+        if not ithin:
+            nk = _candidates(i, x, ptype, tT, coords, order, cell_start, cmin, ncell, cflag, r2max, empty, False)
+            if nk > 0:
+                cand = np.empty(nk, np.int64)
+                _candidates(i, x, ptype, tT, coords, order, cell_start, cmin, ncell, cflag, r2max, cand, True)
+        if nk == 0:
+            # most rows: nothing to cull, copy the row as it is
+            if fill:
+                for q in range(start[i], start[i + 1]):
+                    out[base + q - start[i]] = nbr[q]
+            else:
+                cstart[i + 1] = start[i + 1] - start[i]
+            continue
+        cnt = 0
+        for q in range(start[i], start[i + 1]):
+            j = np.int64(nbr[q])
+            keep = True
+            if not (ptype[j] == SOLID and tT[j] > 0.0) and _dist2(x, i, j) < r2max:
+                for c in range(nk):
+                    k = cand[c]
+                    if _dist2(x, j, k) < r2max and _crosses(x, gid, tn, tm, i, j, k, r2tan):
+                        keep = False
+                        break
+            if keep:
+                if fill:
+                    out[base + cnt] = j
+                cnt += 1
+        if not fill:
+            cstart[i + 1] = cnt
+
+
+def cull(x, gid, ptype, tT, tn, tm, start, nbr, n: int, h: float, dp: float, cells):
+    """The neighbour list (start, nbr) without the pairs that cross a thin plate (module docstring).
+    ``cells``: the cell list of the last neighbour build (parsph.sph.cells.CellList). Returns a
+    new CSR (cstart, cnbr); the order of the kept neighbours is unchanged."""
+    dim = x.shape[1]
+    r2max = 4.0 * h * h
+    R = (0.6 if dim == 2 else 0.75) * dp
+    ntot = int(np.prod(cells.ncell))
+    cflag = _thin_cells(cells.coords, ptype, tT, cells.cmin, cells.ncell, ntot)
+    cstart = np.zeros(n + 1, dtype=np.int64)
+    dummy = np.empty(0, dtype=nbr.dtype)
+    args = (x, gid, ptype, tT, tn, tm, start, nbr, n, r2max, R * R, cells.coords, cells.order, cells.cell_start,
+            cells.cmin, cells.ncell, cflag, cstart)
+    _cull_count_or_fill(*args, dummy, False)
+    np.cumsum(cstart, out=cstart)
+    out = np.empty(cstart[-1], dtype=nbr.dtype)
+    _cull_count_or_fill(*args, out, True)
+    return cstart, out

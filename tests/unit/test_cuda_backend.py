@@ -1,0 +1,590 @@
+"""The CUDA backend (parsph.cuda) against the CPU backend, under numba-cuda's simulator.
+
+NUMBA_ENABLE_CUDASIM must be set before numba is first imported, and the other test modules of
+the same pytest process import numba normally; so the checks run in one subprocess (this file run
+as a script with the variable set), which prints one JSON report, and the tests below read it:
+
+  * every device kernel equals its CPU driver on a perturbed, moving state (2D and 3D, fluid +
+    walls + an elastic plate, VEM + HPDC + DHGC + RS on): relative 1e-12 (in practice bitwise);
+  * the cell list and CSR neighbour list built on the device equal the CPU's exactly;
+  * the device stepper equals the CPU Simulation after a few steps (positions relative 1e-12),
+    single-rate and sub-cycled, with neighbour-list rebuilds (skin 0: a rebuild at every check);
+  * every kernel launched there also compiles for the real CUDA target (PTX for sm_90 through
+    NVVM, no GPU needed) without FMA contraction: a second subprocess, without the simulator,
+    skipped where NVVM/NVRTC are not installed.
+A few hundred particles and a few steps: the simulator runs every thread as Python.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[2]
+CASES = REPO / "cases"
+TOL = 1e-12
+
+CASE_3D = """
+case: {name: cuda_3d, description: small 3D dam break onto a plate for the CUDA checks}
+dim: 3
+gravity: [0.0, 0.0, -9.81]
+particles: {dp: 0.025, h_over_dp: 1.3}
+fluid: {u_ref: 1.5, viscosity: artificial, alpha: 0.05}
+fluid_blocks:
+  - {name: column, lo: [0.0, 0.0, 0.0], hi: [0.1, 0.075, 0.1]}
+walls:
+  tanks:
+    - {name: tank, lo: [0.0, 0.0, 0.0], hi: [0.2, 0.075, 0.15], layers: 1}
+structures:
+  - name: plate
+    lo: [0.125, 0.0, -0.025]
+    hi: [0.175, 0.075, 0.075]
+    material: {model: saint_venant_kirchhoff, rho0: 1100.0, E: 2.0e5, nu: 0.4}
+    thin: false
+    clamps:
+      - {lo: [0.1, -0.1, -0.05], hi: [0.2, 0.2, 0.0]}
+time: {end: 1.0}
+"""
+
+
+# ====================================================================== the checks (subprocess)
+def _rel(a, b) -> float:
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    if a.shape != b.shape:
+        return float("inf")
+    if a.size == 0:
+        return 0.0
+    scale = float(np.max(np.abs(b)))
+    d = float(np.max(np.abs(a - b)))
+    if not np.isfinite(d):
+        return 0.0 if np.array_equal(a, b, equal_nan=True) else float("inf")
+    return d / scale if scale > 0 else d
+
+
+def _sim(yaml_path, sets):
+    from parsph.config.load import load_case
+    from parsph.config.schema import Case
+    from parsph.simulation import Simulation
+
+    case = load_case(Path(yaml_path), Case, list(sets))
+    return Simulation(case, tempfile.mkdtemp(prefix="parsph-cuda-"))
+
+
+def _case_files(tmp):
+    p3 = Path(tmp) / "cuda_3d.yaml"
+    p3.write_text(CASE_3D)
+    return {
+        "2d": (CASES / "fsi_smoke_2d.yaml", ["particles.dp=0.02", "structures[0].thin=false"]),
+        "3d": (p3, []),
+    }
+
+
+def kernel_checks(yaml_path, sets) -> dict:
+    """Each device kernel against its CPU driver on one perturbed state: {name: max rel diff}."""
+    from numba import cuda
+
+    from parsph.boundary import walls
+    from parsph.cuda import kernels as K
+    from parsph.cuda.cells import DeviceCells
+    from parsph.fluid import divergence, eos, wcsph
+    from parsph.fsi import coupling
+    from parsph.particles.fields import FLUID, SOLID
+    from parsph.solid import pairs, stabilisation
+    from parsph.stepping import integrator, timestep
+
+    sim = _sim(yaml_path, list(sets) + ["fluid.vem=true", "fluid.hpdc=true"])
+    s, dim, n = sim.store, sim.dim, sim.store.n_owned
+    rng = np.random.default_rng(7)
+    f = s.ptype == FLUID
+    sol = s.ptype == SOLID
+    s.v[f] += 0.2 * rng.standard_normal((f.sum(), dim))
+    s.x[f] += 0.05 * sim.dp * rng.standard_normal((f.sum(), dim))
+    s.rho[f] *= 1 + 0.01 * rng.standard_normal(f.sum())
+    s.x[sol] += 0.01 * sim.dp * rng.standard_normal((sol.sum(), dim))
+    s.v[sol] += 0.05 * rng.standard_normal((sol.sum(), dim))
+    s.aw[sol] = rng.standard_normal((sol.sum(), dim))
+    s.psi[f] = 0.1 * rng.standard_normal(f.sum())
+    s.divu[f] = rng.standard_normal(f.sum())
+    sim.dt = 1e-4
+    sim.build_neighbours()
+    nl = sim.nlist
+    up = cuda.to_device
+    out = {}
+    h, a_d, c0, rho0 = sim.h, sim.a_d, sim.c0, sim.rho0
+    fl, c = sim.case.fluid, sim.case
+    no_slip = c.walls.slip == "no_slip"
+    visc = wcsph.VISCOSITY[fl.viscosity]
+    gvec = np.ascontiguousarray(sim.gvec)
+
+    # neighbour list built on the device from the same positions
+    dc = DeviceCells(sim.cells.origin, sim.cells.cs, sim.r_list, dim)
+    order = dc.sort(up(s.xb), up(s.gid), n).copy_to_host()
+    out["cells_order"] = 0.0 if np.array_equal(order, np.arange(n)) else float("inf")
+    dc.permuted(up(sim.cells.coords), n)
+    dc.build_list(up(s.xb), up(s.ptype), n)
+    same = (np.array_equal(dc.start.copy_to_host(), nl.start)
+            and np.array_equal(dc.nbr[: dc.n_entries].copy_to_host(), nl.nbr)
+            and np.array_equal(dc.cell_start.copy_to_host(), sim.cells.cell_start))
+    out["neighbour_list"] = 0.0 if same else float("inf")
+    start, nbr = up(nl.start), up(nl.nbr)
+
+    zeros_plates = wcsph.no_thin_plates(s.n, dim) if hasattr(wcsph, "no_thin_plates") else None
+
+    def plates_cpu():
+        p = zeros_plates
+        return (s.aw,) + tuple(p[1:]) if p is not None else None
+
+    def plates_dev(aw_d):
+        p = zeros_plates
+        return (aw_d,) + tuple(up(a) for a in p[1:])
+
+    # EOS (on a fresh density)
+    p_c = s.p.copy()
+    eos.update_fluid_pressure(s.rho, p_c, s.ptype, s.n, sim.c2, rho0)
+    p_d = up(s.p.copy())
+    K.launch(K.k_eos, s.n, up(s.rho), p_d, up(s.ptype), s.n, sim.c2, rho0)
+    out["eos"] = _rel(p_d.copy_to_host(), p_c)
+    s.p[:] = p_c
+
+    # wall / structure extrapolation
+    rho_c, pw_c, vw_c = s.rho.copy(), s.p.copy(), s.vw.copy()
+    pl = plates_cpu()
+    walls.extrapolate_walls(s.x, s.v, rho_c, pw_c, vw_c, s.aw, s.ptype, nl.start, nl.nbr, n, h, a_d, gvec, sim.c2,
+                            rho0, no_slip, *pl[1:])
+    rho_d, pw_d, vw_d = up(s.rho.copy()), up(s.p.copy()), up(s.vw.copy())
+    aw_d = up(s.aw)
+    pd = plates_dev(aw_d)
+    K.launch(K.k_walls, n, up(s.x), up(s.v), rho_d, pw_d, vw_d, aw_d, up(s.ptype), start, nbr, n, h, a_d, up(gvec),
+             sim.c2, rho0, no_slip, *pd[1:])
+    out["walls"] = max(_rel(rho_d.copy_to_host(), rho_c), _rel(pw_d.copy_to_host(), pw_c),
+                       _rel(vw_d.copy_to_host(), vw_c))
+    s.rho[:], s.p[:], s.vw[:] = rho_c, pw_c, vw_c
+
+    X, V, R, P, MF, PT = (up(s.x), up(s.v), up(s.rho), up(s.p), up(s.mf), up(s.ptype))
+    # divergence, inner set
+    div_c = np.zeros(s.n)
+    divergence.velocity_divergence(s.x, s.v, s.rho, s.mf, s.ptype, nl.start, nl.nbr, n, h, a_d, div_c)
+    div_d = up(np.zeros(s.n))
+    K.launch(K.k_velocity_divergence, n, X, V, R, MF, PT, start, nbr, n, h, a_d, div_d)
+    out["velocity_divergence"] = _rel(div_d.copy_to_host(), div_c)
+    inner_c = np.zeros(s.n, np.int8)
+    surf_c = divergence.inner_set(s.x, s.rho, s.mf, s.ptype, nl.start, nl.nbr, n, h, a_d, dim, inner_c)
+    thr = divergence.DIV_R_THRESHOLD[dim]
+    surf_d, inner_d = up(np.zeros(s.n, np.int8)), up(np.zeros(s.n, np.int8))
+    K.launch(K.k_free_surface, n, X, R, MF, PT, start, nbr, n, h, a_d, float(thr), surf_d)
+    K.launch(K.k_inner_from_surface, n, X, PT, surf_d, start, nbr, n, h, inner_d)
+    out["inner_set"] = _rel(surf_d.copy_to_host(), surf_c) + _rel(inner_d.copy_to_host(), inner_c)
+    assert inner_c.any() and surf_c.any()
+    s.inner[:] = inner_c
+
+    # fluid rates with the VEM pressure switch
+    a_c, dr_c = np.zeros((s.n, dim)), np.zeros(s.n)
+    wcsph.fluid_rates(s.x, s.v, s.vw, s.rho, s.p, s.mf, s.ptype, nl.start, nl.nbr, n, h, a_d, gvec, c0, rho0,
+                      wcsph.DIFFUSION[fl.diffusion], fl.delta, visc, fl.nu, fl.alpha, no_slip, a_c, dr_c, s.inner,
+                      True, plates_cpu())
+    a_d_, dr_d = up(np.zeros((s.n, dim))), up(np.zeros(s.n))
+    K.launch(K.k_fluid_rates, n, X, V, up(s.vw), R, P, MF, PT, start, nbr, n, h, a_d, up(gvec), c0, rho0,
+             wcsph.DIFFUSION[fl.diffusion], fl.delta, visc, fl.nu, fl.alpha, no_slip, a_d_, dr_d, up(s.inner), True,
+             plates_dev(aw_d))
+    out["fluid_rates"] = max(_rel(a_d_.copy_to_host(), a_c), _rel(dr_d.copy_to_host(), dr_c))
+
+    # VEM, HPDC
+    pv_c = np.zeros(s.n)
+    divergence.vem_pressure(s.rho, s.divu, c0, sim.dt, s.ptype, n, pv_c)
+    pv_d = up(np.zeros(s.n))
+    K.launch(K.k_vem_pressure, n, R, up(s.divu), c0, sim.dt, PT, n, pv_d)
+    out["vem_pressure"] = _rel(pv_d.copy_to_host(), pv_c)
+    acc_c = np.zeros((s.n, dim))
+    divergence.vem_acceleration(s.x, s.rho, s.mf, s.ptype, pv_c, s.inner, nl.start, nl.nbr, n, h, a_d, acc_c)
+    acc_d = up(np.zeros((s.n, dim)))
+    K.launch(K.k_vem_acceleration, n, X, R, MF, PT, up(pv_c), up(s.inner), start, nbr, n, h, a_d, acc_d)
+    out["vem_acceleration"] = _rel(acc_d.copy_to_host(), acc_c)
+    acc_c = np.zeros((s.n, dim))
+    divergence.hpdc_acceleration(s.x, s.rho, s.mf, s.ptype, s.psi, nl.start, nl.nbr, n, h, a_d, acc_c)
+    acc_d = up(np.zeros((s.n, dim)))
+    K.launch(K.k_hpdc_acceleration, n, X, R, MF, PT, up(s.psi), start, nbr, n, h, a_d, acc_d)
+    out["hpdc_acceleration"] = _rel(acc_d.copy_to_host(), acc_c)
+    dp_c = np.zeros(s.n)
+    divergence.hpdc_rate(s.psi, div_c, s.p, s.rho, s.ptype, n, c0, fl.hpdc_kp, h, dp_c)
+    dp_d = up(np.zeros(s.n))
+    K.launch(K.k_hpdc_rate, n, up(s.psi), up(div_c), P, R, PT, n, c0, fl.hpdc_kp, h, dp_d)
+    out["hpdc_rate"] = _rel(dp_d.copy_to_host(), dp_c)
+
+    # coupling force on the structure
+    fs_c = np.zeros((s.n, dim))
+    coupling.structure_force(s.x, s.v, s.vw, s.rho, s.p, s.mf, s.m, s.ptype, nl.start, nl.nbr, n, h, a_d, c0, visc,
+                             fl.nu, fl.alpha, no_slip, s.inner, True, pv_c, True, s.psi, True, fs_c, rho0, gvec,
+                             plates_cpu())
+    fs_d = up(np.zeros((s.n, dim)))
+    K.launch(K.k_structure_force, n, X, V, up(s.vw), R, P, MF, up(s.m), PT, start, nbr, n, h, a_d, c0, visc, fl.nu,
+             fl.alpha, no_slip, up(s.inner), True, up(pv_c), True, up(s.psi), True, fs_d, rho0, up(gvec),
+             plates_dev(aw_d))
+    assert np.abs(fs_c[sol]).max() > 0
+    out["structure_force"] = _rel(fs_d.copy_to_host(), fs_c)
+
+    # structure: the fused passes of solid.pairs, DHGC, hourglass and RS bodies
+    rel = 0.0
+    for b in sim.bodies.list:
+        m, t, ref = b.n_own, b.pairs, b.ref
+        xc = np.ascontiguousarray(s.x[b.idx])
+        vc = np.ascontiguousarray(s.v[b.idx])
+        for model in (0, 1):  # SVK and neo-Hookean
+            cpu = [np.empty((m, dim, dim)) for _ in range(3)] + [np.empty(m), np.empty((m, dim, dim)), np.empty(m)]
+            pairs.first_all(xc, ref.start, ref.nbr, t.gi, t.q, t.we, t.den, b.lama, b.mua, model, b.rho0a, *cpu)
+            dev = [up(np.zeros_like(a)) for a in cpu]
+            K.launch(K.k_first, m, up(xc), up(ref.start), up(ref.nbr), up(t.gi), up(t.q), up(t.we), up(t.den),
+                     up(b.lama), up(b.mua), model, up(b.rho0a), *dev, m)
+            rel = max(rel, max(_rel(d.copy_to_host(), a) for d, a in zip(dev, cpu)))
+        F, S, Pk, herr, B, rho = cpu
+        alpha = 0.5 + rng.random(m)
+        fixed = s.fixed[b.idx].astype(np.bool_)
+        acc = np.empty((m, dim))
+        pairs.second_all(xc, vc, ref.start, ref.nbr, t.gi, t.gj, t.q, t.wh, t.fr, Pk, F, alpha, B, rho, b.rho0, b.E,
+                         b.c_p, True, True, fixed, acc)
+        acc_d = up(np.zeros((m, dim)))
+        K.launch(K.k_second, m, up(xc), up(vc), up(ref.start), up(ref.nbr), up(t.gi), up(t.gj), up(t.q), up(t.wh),
+                 up(t.fr), up(Pk), up(F), up(alpha), up(B), up(rho), b.rho0, b.E, b.c_p, True, True, up(fixed), acc_d,
+                 m)
+        rel = max(rel, _rel(acc_d.copy_to_host(), acc))
+        out["pairs_first_second"] = rel
+        hist = np.ascontiguousarray(rng.random((stabilisation.DHGC_N, m)))
+        err = herr + 1e-5
+        al_c = np.empty(m)
+        h_c = hist.copy()
+        stabilisation._dhgc_all(err, h_c, 13, stabilisation.DHGC_ALPHA_MIN, stabilisation.DHGC_ALPHA_MAX,
+                                stabilisation.DHGC_E_FLOOR, True, al_c)
+        al_d, h_d = up(np.zeros(m)), up(hist)
+        K.launch(K.k_dhgc, m, up(err), h_d, 13, stabilisation.DHGC_ALPHA_MIN, stabilisation.DHGC_ALPHA_MAX,
+                 stabilisation.DHGC_E_FLOOR, True, al_d, m)
+        out["dhgc"] = max(_rel(al_d.copy_to_host(), al_c), _rel(h_d.copy_to_host(), h_c))
+        X0, V0 = ref.X, ref.V0
+        ha_c = np.empty((m, dim))
+        stabilisation._hourglass_all(xc, X0, V0, b.rho0a, ref.start, ref.nbr, h, ref.a_d, F, alpha, np.full(m, b.E),
+                                     fixed, ha_c)
+        ha_d = up(np.zeros((m, dim)))
+        K.launch(K.k_hourglass, m, up(xc), up(X0), up(V0), up(b.rho0a), up(ref.start), up(ref.nbr), h, ref.a_d,
+                 up(F), up(alpha), up(np.full(m, b.E)), up(fixed), ha_d, m)
+        rs_c = np.empty((m, dim))
+        stabilisation._rs_all(xc, vc, X0, V0, b.rho0a, ref.start, ref.nbr, h, ref.a_d, B, rho, b.c_p, True, fixed,
+                              rs_c)
+        rs_d = up(np.zeros((m, dim)))
+        K.launch(K.k_rs, m, up(xc), up(vc), up(X0), up(V0), up(b.rho0a), up(ref.start), up(ref.nbr), h, ref.a_d,
+                 up(B), up(rho), b.c_p, True, up(fixed), rs_d, m)
+        out["hourglass_rs"] = max(_rel(ha_d.copy_to_host(), ha_c), _rel(rs_d.copy_to_host(), rs_c))
+
+    # integrator, predictor and corrector (both, fluid only, rows)
+    rel = 0.0
+    s.a[:] = rng.standard_normal((s.n, dim))
+    s.drho[:] = rng.standard_normal(s.n)
+    for which in (integrator.BOTH, integrator.FLUID_ONLY):
+        arrs = [a.copy() for a in (s.x, s.v, s.rho, s.x0, s.v0, s.rho0)]
+        devs = [up(a) for a in arrs]
+        integrator.save_start(*arrs, n, s.ptype, s.fixed, which)
+        integrator.predict(*arrs, s.a, s.drho, s.ptype, s.fixed, n, 1e-3, which)
+        integrator.correct(*arrs, s.a, s.drho, s.ptype, s.fixed, n, 1e-3, which)
+        A, DR, FX = up(s.a), up(s.drho), up(s.fixed)
+        K.launch(K.k_save_start, n, *devs, n, PT, FX, which)
+        K.launch(K.k_predict, n, *devs, A, DR, PT, FX, n, 0.5 * 1e-3, which)
+        K.launch(K.k_correct, n, *devs, A, DR, PT, FX, n, 1e-3, 0.5 * 1e-3, which)
+        rel = max(rel, max(_rel(d.copy_to_host(), a) for d, a in zip(devs, arrs)))
+    rows = np.flatnonzero(sol)
+    arrs = [a.copy() for a in (s.x, s.v, s.x0, s.v0)]
+    devs = [up(a) for a in arrs]
+    integrator.save_rows(*arrs, rows)
+    integrator.predict_rows(*arrs, s.a, s.fixed, rows, 1e-4)
+    integrator.correct_rows(*arrs, s.a, s.fixed, rows, 1e-4)
+    R_ = up(rows.astype(np.int64))
+    K.launch(K.k_save_rows, len(rows), *devs, R_, len(rows))
+    K.launch(K.k_predict_rows, len(rows), *devs, up(s.a), up(s.fixed), R_, 0.5 * 1e-4, len(rows))
+    K.launch(K.k_correct_rows, len(rows), *devs, up(s.a), up(s.fixed), R_, 1e-4, 0.5 * 1e-4, len(rows))
+    out["integrator"] = max(rel, max(_rel(d.copy_to_host(), a) for d, a in zip(devs, arrs)))
+
+    # time-step reductions
+    from parsph.cuda.driver import device_max
+
+    vmax, amax = timestep.fluid_extremes(s.v, s.a, s.ptype, n)
+    s1, s2 = up(np.zeros(n)), up(np.zeros(n))
+    K.launch(K.k_fluid_extremes, n, V, up(s.a), PT, n, s1, s2)
+    out["fluid_extremes"] = max(_rel(np.sqrt(device_max(s1, n)), vmax), _rel(np.sqrt(device_max(s2, n)), amax))
+    return out
+
+
+def stepper_check(yaml_path, sets, steps) -> dict:
+    """CPU Simulation and DeviceStepper side by side for ``steps`` steps: {field: max rel diff}."""
+    from parsph.cuda.driver import DeviceStepper
+
+    cpu = _sim(yaml_path, sets)
+    gpu = _sim(yaml_path, sets)
+    st = DeviceStepper.from_simulation(gpu)
+    for _ in range(steps):
+        cpu.advance()
+        st.advance()
+    st.download(gpu)
+    assert np.array_equal(cpu.store.gid, gpu.store.gid), "memory order differs"
+    out = {f: _rel(gpu.store.arrays[f], cpu.store.arrays[f]) for f in ("x", "v", "rho", "p", "a")}
+    if cpu.bodies:
+        out.update({f: _rel(gpu.store.arrays[f], cpu.store.arrays[f]) for f in ("afsi", "F", "pk1", "alpha")})
+    out["t"] = _rel(gpu.t, cpu.t)
+    out["builds_equal"] = 0.0 if gpu.builds == cpu.builds else float("inf")
+    out["list_equal"] = 0.0 if np.array_equal(gpu.nlist.nbr, cpu.nlist.nbr) else float("inf")
+    out["bitwise_x"] = bool(np.array_equal(gpu.store.x, cpu.store.x))
+    out["n"] = int(cpu.store.n)
+    out["builds"] = int(cpu.builds)
+    return out
+
+
+STEPPER_RUNS = {
+    # name: (case key or file, extra sets, steps)
+    "fluid_2d": ("smoke", ["particles.dp=0.04", "particles.skin=0.0"], 2),
+    "fsi_2d_subcycled_vem_hpdc_dhgc": ("2d", ["particles.skin=0.0", "fluid.vem=true", "fluid.hpdc=true",
+                                              "structures[0].hourglass.kind=dynamic"], 2),
+    "fsi_2d_single_rate": ("2d", ["fsi.subcycling=false"], 2),
+    "fsi_3d_subcycled": ("3d", ["particles.skin=0.0"], 2),
+}
+
+
+def _desc(a):
+    """JSON description of a kernel argument's numba type (for the PTX compilation check)."""
+    if isinstance(a, tuple):
+        return ["tuple", [_desc(x) for x in a]]
+    a = getattr(a, "_ary", a)  # simulator device array -> its numpy array
+    if isinstance(a, np.ndarray):
+        return ["array", a.dtype.str, a.ndim]
+    if isinstance(a, (bool, np.bool_)):
+        return ["bool"]
+    if isinstance(a, (int, np.integer)):
+        return ["int64"]
+    if isinstance(a, (float, np.floating)):
+        return ["float64"]
+    raise TypeError(f"kernel argument of type {type(a)}")
+
+
+def _record_launches(sigs):
+    """Wrap parsph.cuda's launch helper: remember each kernel's argument types."""
+    from parsph.cuda import cells, driver, kernels
+
+    orig = kernels.launch
+
+    def launch(kernel, n, *args):
+        fn = kernel.py_func
+        sigs.setdefault(f"{fn.__module__}:{fn.__name__}", json.dumps([_desc(a) for a in args]))
+        return orig(kernel, n, *args)
+
+    kernels.launch = launch
+    cells.launch = launch
+    _ = driver
+
+
+def _numba_type(d):
+    from numba import types
+    from numba.np.numpy_support import from_dtype
+
+    if d[0] == "tuple":
+        return types.BaseTuple.from_types([_numba_type(x) for x in d[1]])
+    if d[0] == "array":
+        return types.Array(from_dtype(np.dtype(d[1])), d[2], "C")
+    return {"bool": types.boolean, "int64": types.int64, "float64": types.float64}[d[0]]
+
+
+def ptx_check(sigs: dict) -> dict:
+    """Compile every recorded kernel for the CUDA target (PTX, sm_90) without a GPU: NVVM and NVRTC
+    from pip (cuda-toolkit[nvvm,nvrtc]). {kernel: "ok" | error}, plus whether any fused
+    multiply-add (fma.rn.f64) was emitted (it must not be: parsph.cuda.kernels.NO_FMA)."""
+    import importlib
+
+    from numba import cuda
+
+    def probe(a, n):
+        i = cuda.grid(1)
+        if i < n:
+            a[i] = a[i] * a[i] + 1.0
+
+    from numba import float64, int64
+
+    try:
+        ptx, _ = cuda.compile_ptx(probe, (float64[:], int64), cc=(9, 0))
+    except Exception as e:  # no NVVM / NVRTC here
+        return {"available": False, "reason": f"{type(e).__name__}: {str(e)[:200]}"}
+    # device functions are compiled for the current device's compute capability: without a
+    # GPU, name one (sm_90, an H100) to the dispatcher (test-only; no context is created)
+    from numba.cuda import dispatcher
+
+    class _Device:
+        compute_capability = (9, 0)
+
+    dispatcher.get_current_device = lambda: _Device()
+    importlib.import_module("parsph.cuda.kernels")
+    res = {"available": True, "kernels": {}, "fma": []}
+    for key, js in sorted(sigs.items()):
+        mod, name = key.split(":")
+        kern = getattr(importlib.import_module(mod), name)
+        sig = tuple(_numba_type(d) for d in json.loads(js))
+        try:
+            ptx, _ = cuda.compile_ptx(kern.py_func, sig, cc=(9, 0))
+            res["kernels"][key] = "ok"
+            if "fma.rn.f64" in ptx:
+                res["fma"].append(key)
+        except Exception as e:
+            res["kernels"][key] = f"{type(e).__name__}: {str(e)[:400]}"
+    return res
+
+
+def main(path_out):
+    import time
+
+    res = {"kernels": {}, "stepper": {}, "seconds": {}, "signatures": {}}
+    _record_launches(res["signatures"])
+    with tempfile.TemporaryDirectory() as tmp:
+        files = _case_files(tmp)
+        files["smoke"] = (CASES / "smoke_2d.yaml", [])
+        for key in ("2d", "3d"):
+            t0 = time.perf_counter()
+            yaml_path, sets = files[key]
+            try:
+                res["kernels"][key] = kernel_checks(yaml_path, sets)
+            except Exception as e:  # reported, the tests fail with the message
+                res["kernels"][key] = {"error": f"{type(e).__name__}: {e}"}
+            res["seconds"][f"kernels_{key}"] = time.perf_counter() - t0
+        for name, (key, extra, steps) in STEPPER_RUNS.items():
+            t0 = time.perf_counter()
+            yaml_path, sets = files[key]
+            try:
+                res["stepper"][name] = stepper_check(yaml_path, list(sets) + extra, steps)
+            except Exception as e:
+                res["stepper"][name] = {"error": f"{type(e).__name__}: {e}"}
+            res["seconds"][name] = time.perf_counter() - t0
+    Path(path_out).write_text(json.dumps(res, indent=1))
+
+
+# ====================================================================== pytest side
+if __name__ != "__main__":
+    import pytest
+
+    pytest.importorskip("numba_cuda", reason="numba-cuda is not installed (pip install numba-cuda, extra 'gpu')")
+
+    @pytest.fixture(scope="module")
+    def report(tmp_path_factory):
+        out = tmp_path_factory.mktemp("cuda") / "report.json"
+        env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1", PYTHONPATH=str(REPO))
+        env.setdefault("NUMBA_CACHE_DIR", str(REPO / ".numba_cache"))
+        r = subprocess.run([sys.executable, __file__, str(out)], env=env, capture_output=True, text=True,
+                           timeout=900)
+        assert r.returncode == 0, f"simulator checks failed:\n{r.stdout[-4000:]}\n{r.stderr[-4000:]}"
+        return json.loads(out.read_text())
+
+    @pytest.mark.parametrize("dim", ["2d", "3d"])
+    def test_device_kernels_equal_cpu(report, dim):
+        res = report["kernels"][dim]
+        assert "error" not in res, res.get("error")
+        expected = {"neighbour_list", "cells_order", "eos", "walls", "velocity_divergence", "inner_set", "fluid_rates",
+                    "vem_pressure", "vem_acceleration", "hpdc_acceleration", "hpdc_rate", "structure_force",
+                    "pairs_first_second", "dhgc", "hourglass_rs", "integrator", "fluid_extremes"}
+        assert expected <= set(res), sorted(expected - set(res))
+        bad = {k: v for k, v in res.items() if not v <= TOL}
+        assert not bad, f"device kernels differ from the CPU ({dim}): {bad}"
+
+    @pytest.mark.parametrize("name", list(STEPPER_RUNS))
+    def test_device_stepper_equals_cpu(report, name):
+        res = report["stepper"][name]
+        assert "error" not in res, res.get("error")
+        for k in ("x", "v", "rho", "p", "a", "t"):
+            assert res[k] <= TOL, f"{name}: {k} differs by {res[k]:.3e} (relative)"
+        assert res["builds_equal"] == 0.0 and res["list_equal"] == 0.0, res
+        for k in ("afsi", "F", "pk1", "alpha"):
+            if k in res:
+                assert res[k] <= TOL, f"{name}: {k} differs by {res[k]:.3e}"
+
+    # kernels whose PTX may contain fma.rn.f64 from libdevice itself (math.log of the neo-Hookean
+    # stress is implemented with fused multiply-adds inside __nv_log): not a contraction of ours
+    LIBDEVICE_FMA = {"parsph.cuda.kernels:k_first"}
+
+    def test_kernels_compile_for_the_cuda_target(report, tmp_path):
+        """Every kernel the checks launched compiles to PTX (sm_90) through NVVM without a GPU, and
+        none contains a contracted fused multiply-add (parsph.cuda.kernels.NO_FMA). Needs NVVM
+        and NVRTC (pip install 'cuda-toolkit[nvvm,nvrtc]==13.*'); skipped without them."""
+        rep = tmp_path / "report.json"
+        rep.write_text(json.dumps(report))
+        out = tmp_path / "ptx.json"
+        env = {k: v for k, v in os.environ.items() if k != "NUMBA_ENABLE_CUDASIM"}
+        env["PYTHONPATH"] = str(REPO)
+        r = subprocess.run([sys.executable, __file__, "--ptx", str(rep), str(out)], env=env, capture_output=True,
+                           text=True, timeout=900)
+        assert r.returncode == 0, r.stderr[-4000:]
+        res = json.loads(out.read_text())
+        if not res["available"]:
+            pytest.skip(f"no NVVM/NVRTC to compile PTX here: {res['reason']}")
+        assert len(res["kernels"]) >= 40
+        bad = {k: v for k, v in res["kernels"].items() if v != "ok"}
+        assert not bad, bad
+        assert set(res["fma"]) <= LIBDEVICE_FMA, f"FMA contraction in {sorted(set(res['fma']) - LIBDEVICE_FMA)}"
+
+    def test_simulator_runs_stay_small(report):
+        """The checks stay CI-sized (a few hundred particles, well under a few minutes)."""
+        assert all(r.get("n", 0) <= 600 for r in report["stepper"].values())
+        assert sum(report["seconds"].values()) < 400, report["seconds"]
+
+
+if __name__ == "__main__":
+    if sys.argv[1] == "--ptx":  # without the simulator: compile the recorded kernels
+        rep = json.loads(Path(sys.argv[2]).read_text())
+        Path(sys.argv[3]).write_text(json.dumps(ptx_check(rep["signatures"]), indent=1))
+    else:
+        main(sys.argv[1])
+
+
+# ====================================================================== the CLI path
+def _cli(out, *extra, cudasim=False):
+    env = dict(os.environ)
+    env.pop("PARSPH_NO_MPI", None)
+    env["NUMBA_NUM_THREADS"] = "1"
+    if cudasim:
+        env["NUMBA_ENABLE_CUDASIM"] = "1"
+    else:
+        env.pop("NUMBA_ENABLE_CUDASIM", None)
+    cmd = [sys.executable, "-m", "parsph", "run", str(CASES / "smoke_2d.yaml"), "--out", str(out), "--quiet",
+           "--set", "time.end=0.002", "--set", "particles.dp=0.04", *extra]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+
+
+def test_backend_cuda_from_the_command_line_equals_cpu(tmp_path):
+    """``parsph run case --backend cuda`` (Simulation drives parsph.cuda.driver.DeviceStepper,
+    syncing to the host for output) under the simulator writes the same checkpoint as the CPU
+    backend, to the last bit (measured: identical after 4 steps, about 35 s here)."""
+    from parsph.io.writer import read_state
+
+    r = _cli(tmp_path / "gpu", "--backend", "cuda", cudasim=True)
+    assert r.returncode == 0, r.stderr
+    r = _cli(tmp_path / "cpu")
+    assert r.returncode == 0, r.stderr
+
+    def newest(d):
+        return sorted((d / "checkpoints").glob("checkpoint_" + "[0-9]" * 9 + ".h5"))[-1]
+
+    _, ca, sa = read_state(str(newest(tmp_path / "cpu")))
+    _, cb, sb = read_state(str(newest(tmp_path / "gpu")))
+    assert ca["step"] == cb["step"] >= 3
+    for name in sa:
+        for f in sa[name]:
+            assert np.array_equal(sa[name][f], sb[name][f]), (name, f)
+
+
+def test_backend_cuda_without_a_device_is_a_clear_error(tmp_path):
+    """No GPU and no simulator: exit 2 with what to install, not a traceback."""
+    try:
+        from numba import cuda
+
+        if cuda.is_available():
+            import pytest
+
+            pytest.skip("a CUDA device is present")
+    except ImportError:
+        pass
+    r = _cli(tmp_path / "run", "--backend", "cuda")
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    assert "run.backend" in r.stderr and "Traceback" not in r.stderr, r.stderr
