@@ -40,6 +40,7 @@ import numpy as np
 
 from parsph.backend import PARALLEL_JIT
 from parsph.particles.fields import SOLID
+from parsph.sph.cells import neighbour_cell
 
 
 def thin_bodies(case, h: float) -> list[tuple[int, int, float, float]]:
@@ -194,17 +195,8 @@ def _candidates(i, x, ptype, tT, coords, order, cell_start, cmin, ncell, cflag, 
     noff = 27 if three else 9
     cnt = 0
     for o in range(noff):
-        c0 = coords[i, 0] + o % 3 - 1 - cmin[0]
-        c1 = coords[i, 1] + (o // 3) % 3 - 1 - cmin[1]
-        if c0 < 0 or c0 >= ncell[0] or c1 < 0 or c1 >= ncell[1]:
-            continue
-        key = c0 + ncell[0] * c1
-        if three:
-            c2 = coords[i, 2] + o // 9 - 1 - cmin[2]
-            if c2 < 0 or c2 >= ncell[2]:
-                continue
-            key += ncell[0] * ncell[1] * c2
-        if cflag[key] == 0:
+        key = neighbour_cell(coords, i, o, cmin, ncell, three)
+        if key < 0 or cflag[key] == 0:
             continue
         for q in range(cell_start[key], cell_start[key + 1]):
             k = order[q]

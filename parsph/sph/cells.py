@@ -12,7 +12,25 @@ from __future__ import annotations
 import numpy as np
 import numba
 
-from parsph.backend import SERIAL_JIT, PARALLEL_JIT
+from parsph.backend import CPU_JIT, SERIAL_JIT, PARALLEL_JIT
+
+
+@CPU_JIT
+def neighbour_cell(coords, i, o, cmin, ncell, three):
+    """Linear key of the o-th cell around particle i's cell (o in 0..3^dim-1 -> offsets (dx, dy[,
+    dz]) in {-1, 0, 1}^dim, x fastest: the fixed visiting order of every neighbour loop), or -1
+    when that cell lies outside the rank's window of the grid."""
+    c0 = coords[i, 0] + o % 3 - 1 - cmin[0]
+    c1 = coords[i, 1] + (o // 3) % 3 - 1 - cmin[1]
+    if c0 < 0 or c0 >= ncell[0] or c1 < 0 or c1 >= ncell[1]:
+        return -1
+    key = c0 + ncell[0] * c1
+    if three:
+        c2 = coords[i, 2] + o // 9 - 1 - cmin[2]
+        if c2 < 0 or c2 >= ncell[2]:
+            return -1
+        key += ncell[0] * ncell[1] * c2
+    return key
 
 
 @SERIAL_JIT

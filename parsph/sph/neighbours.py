@@ -16,6 +16,7 @@ import numba
 
 from parsph.backend import PARALLEL_JIT
 from parsph.particles.fields import FLUID
+from parsph.sph.cells import neighbour_cell
 
 
 @PARALLEL_JIT
@@ -30,17 +31,9 @@ def _count_or_fill(x, ptype, coords, order, cell_start, cmin, ncell, n_owned, r2
         xi1 = x[i, 1]
         xi2 = x[i, 2] if three else 0.0
         for o in range(noff):
-            # offset o -> (dx, dy[, dz]) in {-1, 0, 1}^dim, x fastest: a fixed visiting order
-            c0 = coords[i, 0] + o % 3 - 1 - cmin[0]
-            c1 = coords[i, 1] + (o // 3) % 3 - 1 - cmin[1]
-            if c0 < 0 or c0 >= ncell[0] or c1 < 0 or c1 >= ncell[1]:
+            key = neighbour_cell(coords, i, o, cmin, ncell, three)
+            if key < 0:
                 continue
-            key = c0 + ncell[0] * c1
-            if three:
-                c2 = coords[i, 2] + o // 9 - 1 - cmin[2]
-                if c2 < 0 or c2 >= ncell[2]:
-                    continue
-                key += ncell[0] * ncell[1] * c2
             for s in range(cell_start[key], cell_start[key + 1]):
                 j = order[s]
                 if j == i or not (ifluid or ptype[j] == FLUID):
