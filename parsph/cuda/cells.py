@@ -26,8 +26,9 @@ import math
 import numpy as np
 from numba import cuda
 
-from parsph.cuda.kernels import KERNEL_JIT, k_strided_minmax_i8, launch
-from parsph.particles.fields import FLUID
+from parsph.cuda.kernels import DEVICE_JIT, KERNEL_JIT, k_strided_minmax_i8, launch
+from parsph.sph import cells, neighbours
+
 
 SCAN_CHUNK = 256
 REDUCE_STRIDE = 4096
@@ -134,45 +135,17 @@ def k_iota(a, n):
         a[i] = i
 
 
+# the CPU's per-particle list body (sph.neighbours.build) and cell-key function, compiled for the device
+_list_one = neighbours.build(DEVICE_JIT, DEVICE_JIT(cells.neighbour_cell.py_func))
+
+
 @KERNEL_JIT
 def k_nbr(x, ptype, coords, order, cell_start, cmin, ncell, n_owned, r2list, start, out, fill):
     """One particle of sph.neighbours._count_or_fill: count (fill = False, into start[i + 1]) or
     write its neighbours from out[start[i]] on (fill = True)."""
     i = cuda.grid(1)
-    if i >= n_owned:
-        return
-    three = x.shape[1] == 3
-    noff = 27 if three else 9
-    cnt = 0
-    base = start[i] if fill else 0
-    ifluid = ptype[i] == FLUID
-    xi0 = x[i, 0]
-    xi1 = x[i, 1]
-    xi2 = x[i, 2] if three else 0.0
-    for o in range(noff):
-        c0 = coords[i, 0] + o % 3 - 1 - cmin[0]
-        c1 = coords[i, 1] + (o // 3) % 3 - 1 - cmin[1]
-        if c0 < 0 or c0 >= ncell[0] or c1 < 0 or c1 >= ncell[1]:
-            continue
-        key = c0 + ncell[0] * c1
-        if three:
-            c2 = coords[i, 2] + o // 9 - 1 - cmin[2]
-            if c2 < 0 or c2 >= ncell[2]:
-                continue
-            key += ncell[0] * ncell[1] * c2
-        for s in range(cell_start[key], cell_start[key + 1]):
-            j = order[s]
-            if j == i or not (ifluid or ptype[j] == FLUID):
-                continue
-            dx = xi0 - x[j, 0]
-            dy = xi1 - x[j, 1]
-            dz = (xi2 - x[j, 2]) if three else 0.0
-            if dx * dx + dy * dy + dz * dz < r2list:
-                if fill:
-                    out[base + cnt] = j
-                cnt += 1
-    if not fill:
-        start[i + 1] = cnt
+    if i < n_owned:
+        _list_one(i, x, ptype, coords, order, cell_start, cmin, ncell, r2list, start, out, fill)
 
 
 def grid_window(coords, n: int, dim: int) -> tuple[np.ndarray, np.ndarray]:

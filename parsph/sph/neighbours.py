@@ -14,16 +14,18 @@ from __future__ import annotations
 import numpy as np
 import numba
 
-from parsph.backend import PARALLEL_JIT
+from parsph.backend import CPU_JIT, PARALLEL_JIT
 from parsph.particles.fields import FLUID
 from parsph.sph.cells import neighbour_cell
 
 
-@PARALLEL_JIT
-def _count_or_fill(x, ptype, coords, order, cell_start, cmin, ncell, n_owned, r2list, start, out, fill):
-    three = x.shape[1] == 3
-    noff = 27 if three else 9
-    for i in numba.prange(n_owned):
+def build(jit, cell_key):
+    @jit
+    def list_one(i, x, ptype, coords, order, cell_start, cmin, ncell, r2list, start, out, fill):
+        """Particle i's neighbours within r_list: counted (fill = False, into start[i + 1]) or
+        written from out[start[i]] on (fill = True); a non-fluid particle lists fluid only."""
+        three = x.shape[1] == 3
+        noff = 27 if three else 9
         cnt = 0
         base = start[i] if fill else 0
         ifluid = ptype[i] == FLUID
@@ -31,7 +33,7 @@ def _count_or_fill(x, ptype, coords, order, cell_start, cmin, ncell, n_owned, r2
         xi1 = x[i, 1]
         xi2 = x[i, 2] if three else 0.0
         for o in range(noff):
-            key = neighbour_cell(coords, i, o, cmin, ncell, three)
+            key = cell_key(coords, i, o, cmin, ncell, three)
             if key < 0:
                 continue
             for s in range(cell_start[key], cell_start[key + 1]):
@@ -47,6 +49,17 @@ def _count_or_fill(x, ptype, coords, order, cell_start, cmin, ncell, n_owned, r2
                     cnt += 1
         if not fill:
             start[i + 1] = cnt
+
+    return list_one
+
+
+_list_one = build(CPU_JIT, neighbour_cell)
+
+
+@PARALLEL_JIT
+def _count_or_fill(x, ptype, coords, order, cell_start, cmin, ncell, n_owned, r2list, start, out, fill):
+    for i in numba.prange(n_owned):
+        _list_one(i, x, ptype, coords, order, cell_start, cmin, ncell, r2list, start, out, fill)
 
 
 class NeighbourList:
