@@ -6,8 +6,8 @@
 #   floor), right face at x = 0.6 m; E = 12 MPa, nu = 0.4, rho = 1161.54 (the enhanced model's
 #   authors). Variant: --set structures[0].material.E=3.5e6 --set structures[0].material.nu=0.45.
 #   Without divergence control: --set fluid.vem=false --set fluid.hpdc=false.
-# KNOWN LIMITATION: at dp = 0.002 the plate is two particles thick, thinner than the kernel
-#   support; fluid pairs across the plate are not culled yet (VALIDATION.md "Thin plates").
+# Thin plate: at dp = 0.002 the plate is two particles thick, thinner than the kernel support:
+#   the thin-plate treatment is on automatically (parsph.fsi.thin; the run log says so).
 # Tiers: CI   --set time.end=0.05 (gate and start of the collapse)
 #        full (this file, dp = 0.002, 1 s) and --set particles.dp=0.001 (the original study's
 #        resolution; hours: use jobs/)

@@ -8,9 +8,8 @@
 #   measured angle's second differences are mostly noise; 0.3 % amplitude loss at 1.214 s).
 # Sign of the roll: the data's sign convention against parsph's (counter-clockwise positive) is
 #   not documented in the source; it changes the phase, not the frequency criterion.
-# KNOWN LIMITATION: at dp = 0.002 the plate is two particles thick, thinner than the kernel
-#   support (4 dp): fluid pairs across the plate are NOT culled yet (VALIDATION.md "Thin
-#   plates"), so the fluid sees through the plate at this resolution. Results at dp >= 0.001 only.
+# Thin plate: at dp = 0.002 the plate is two particles thick, thinner than the kernel support
+#   (4 dp): the thin-plate treatment is on automatically (parsph.fsi.thin; the run log says so).
 # Tiers: CI   --set time.end=0.1 (start-up only, runs here in minutes)
 #        full (this file, 5 s) and --set particles.dp=0.001 (refinement): hours here, use jobs/
 case:

@@ -17,7 +17,7 @@ import numpy as np
 from parsph import backend
 from parsph.boundary import walls
 from parsph.config.load import ConfigError, dump_yaml, to_mapping
-from parsph.fluid import divergence, eos, wcsph
+from parsph.fluid import divergence, eos, noise, wcsph
 from parsph.fsi import coupling, thin
 from parsph.io import diagnostics, layout
 from parsph.io.writer import local_sets, read_state, remove_state, resolve_writer, write_state
@@ -700,6 +700,11 @@ class Simulation:
             sel = inner[:n] == 1
             loc["div2_sum"] = float((div[:n][sel] ** 2).sum())
             loc["div_n"] = int(sel.sum())
+            # pressure noise: p minus its Shepard-smoothed value, over the same inner set
+            eos.update_fluid_pressure(s.rho, s.p, s.ptype, s.n, self.c2, self.rho0)
+            pn = np.zeros(s.n)
+            noise.pressure_noise(s.x, s.p, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d, pn)
+            loc["pnoise2_sum"] = float((pn[:n][sel] ** 2).sum())
             if self.bodies:
                 sol = np.flatnonzero(s.ptype[:n] == SOLID)
                 loc["fsi_force"] = (s.m[sol, None] * s.afsi[sol]).sum(axis=0)

@@ -8,7 +8,8 @@ Columns (SI, per unit depth in 2D):
   angular_momentum (about the origin, z component), herr_max, herr_mean (hourglass error),
   n_f1st_fallback;
   with fluid: div_rms (RMS of the SPH velocity divergence over the inner fluid particles,
-  Omega_IN of fluid.divergence, 1/s);
+  Omega_IN of fluid.divergence, 1/s), p_noise_rms (RMS over the same particles of the pressure
+  minus its SPH-smoothed value, fluid.noise, Pa);
   with fluid and structures: fsi_force_<axis> (the fluid's force on all structures, N per unit
   depth in 2D), min_fs_distance (smallest fluid-structure particle distance, m);
   per probe: <name>_<axis>, the position of the probed particle.
@@ -29,7 +30,7 @@ def columns(dim: int, solid: bool = False, probes=(), fluid: bool = False) -> li
     cols = (["step", "time", "dt", "n_fluid", "mass_fluid"] + [f"momentum_{AXES[d]}" for d in range(dim)]
             + ["kinetic_energy", "potential_energy", "max_speed", "max_density_error"])
     if fluid:
-        cols += ["div_rms"]
+        cols += ["div_rms", "p_noise_rms"]
     if solid:
         cols += (["solid_kinetic_energy", "strain_energy"] + [f"solid_momentum_{AXES[d]}" for d in range(dim)]
                  + ["angular_momentum", "herr_max", "herr_mean", "n_f1st_fallback"])
@@ -108,6 +109,7 @@ class DiagnosticsWriter:
         row += [repr(s[k]) for k in ("kinetic_energy", "potential_energy", "max_speed", "max_density_error")]
         if self.fluid:
             row += [repr(float(np.sqrt(s["div2_sum"] / s["div_n"])) if s["div_n"] else "nan")]
+            row += [repr(float(np.sqrt(s["pnoise2_sum"] / s["div_n"])) if s["div_n"] else "nan")]
         if self.solid:
             row += [repr(s["solid_kinetic_energy"]), repr(s["strain_energy"])]
             row += [repr(float(c)) for c in s["solid_momentum"]]
