@@ -181,6 +181,13 @@ class Simulation:
         self.halo = Halo(self.comm, self.slabs, self.r_list)
         self._at_step_start = False
         self.subcycle = bool(self.bodies) and self.has_fluid and case.fsi.subcycling
+        # added-mass limit of the multi-rate step (Fsi.added_mass_limit): with the fluid force held
+        # over a fluid step, a plate much lighter than the fluid it moves (mass per area mu = rho_s T
+        # against the acoustic impedance rho_f c_f) rings up unless dt_f << mu / (rho_f c_f)
+        self.added_mass_dt = None
+        if self.subcycle and case.fsi.added_mass_limit > 0:
+            mu = min(st.material.rho0 * min(hi - lo for lo, hi in zip(st.lo, st.hi)) for st in case.structures)
+            self.added_mass_dt = case.fsi.added_mass_limit * mu / (self.rho0 * self.c0)
         self.substeps = 1
         self.solid_rows = np.zeros(0, np.int64)
         self._stop_signal = None
@@ -542,6 +549,8 @@ class Simulation:
             if c.fluid.hpdc:
                 dt = min(dt, c.time.cfl * divergence.hpdc_time_step(s.p, s.rho, s.ptype, s.n_owned, self.h,
                                                                     c.fluid.hpdc_kp))
+            if self.subcycle and self.added_mass_dt is not None:
+                dt = min(dt, self.added_mass_dt)
         elif c.time.dt_max is not None:
             dt = c.time.dt_max
         return self.comm.allreduce_min(dt)
@@ -581,7 +590,7 @@ class Simulation:
         integrator.correct(s.x, s.v, s.rho, s.x0, s.v0, s.rho0, s.a, s.drho, s.ptype, s.fixed, n, dt)
         self._divergence_stage("correct", dt)
         self._apply_motions(self.t + dt)
-        if self.bodies and self.has_fluid and dt > 0:
+        if self.bodies and self.has_fluid and dt > 0 and self.case.fsi.structure_acceleration:
             rows = self.solid_rows[self.solid_rows < n]
             s.aw[rows] = (s.v[rows] - s.v0[rows]) / dt  # the structure's mean acceleration, for the wall extrapolation
         self.t += dt
@@ -637,7 +646,8 @@ class Simulation:
                 integrator.correct_rows(s.x, s.v, s.x0, s.v0, s.a, s.fixed, rows, h)
             if dt > 0:
                 s.vbar[rows] = (s.x[rows] - xs0) / dt
-                s.aw[rows] = (s.v[rows] - vs0) / dt
+                if c.fsi.structure_acceleration:  # off by default: see Fsi.structure_acceleration
+                    s.aw[rows] = (s.v[rows] - vs0) / dt
         self.t += dt
         self.step += 1
 
@@ -760,6 +770,9 @@ class Simulation:
                          f"{int(math.ceil(2 * self.h / T - 1e-9)) - 1} copy layer(s)")
             log.info("  " + b.describe() + (f"; {self.bodies.n_fallback} F1st fallback(s)" if b.gradient == "f2nd" else "")
                      + extra)
+        if self.added_mass_dt is not None:
+            log.info(f"  multi-rate: fluid step at most {self.added_mass_dt:.3e} s (fsi.added_mass_limit = "
+                     f"{self.case.fsi.added_mass_limit:g} of mu / (rho_f c_f) for the lightest structure)")
         if self.restart_step is None:
             self.rates()
             diag.write(self.step, self.t, 0.0, self.diagnostics(), self.bodies.n_fallback)

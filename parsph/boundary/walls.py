@@ -15,7 +15,8 @@ them up by the side of the fluid particle); p, rho, vw keep the two-sided values
 
 A wall particle without fluid neighbours keeps p = 0, rho = rho_0. The wall's own velocity
 ``v_w`` enters the continuity equation of the fluid (moving walls, Adami eq. 22-23); ``a_w`` is
-the wall's prescribed acceleration (zero for fixed walls; a structure particle's own acceleration).
+the wall's prescribed acceleration (zero for fixed walls; for a structure particle zero, or its
+mean acceleration over the previous step with fsi.structure_acceleration).
 """
 from __future__ import annotations
 

@@ -214,6 +214,16 @@ class Fsi:
                              "averaged over the step (false: one common time step for fluid and structures)")
     max_substeps: int = param(2000, min=1, help="a fluid step that would need more structure sub-steps stops the run "
                               "with a message (a guard against a mistyped modulus)")
+    added_mass_limit: float = param(0.05, min=0.0, help="sub-cycling only: the fluid step is at most this times "
+                                    "mu / (rho_f c_f), mu = rho_s T the mass per area of the lightest structure "
+                                    "(T its block's smallest extent); the held fluid force then stays stable on "
+                                    "light plates (measured on a 4.4 kg/m^2 plate in oil: stable at 0.063, growing "
+                                    "oscillation at 0.084 and above). 0 switches the limit off")
+    structure_acceleration: bool = param(False, help="use the structure's mean acceleration over the previous step in "
+                                         "the (g - a) term of the wall pressure extrapolation of structure particles. "
+                                         "Off by default: the one-step lag makes it an explicit feedback that drives "
+                                         "light plates unstable (the added-mass instability; measured on case 3's "
+                                         "4 mm plate: diverged within 2 ms with it, stable without)")
 
 
 @dataclass(frozen=True)

@@ -382,6 +382,8 @@ class DeviceStepper:
                 smax = c.fluid.hpdc_kp * math.sqrt(device_max(self.scr1, n))
                 hdt = sim.h / smax if smax > 0.0 else math.inf
                 dt = min(dt, c.time.cfl * hdt)
+            if sim.subcycle and sim.added_mass_dt is not None:  # as Simulation._fluid_dt
+                dt = min(dt, sim.added_mass_dt)
         elif c.time.dt_max is not None:
             dt = c.time.dt_max
         return dt
@@ -431,7 +433,7 @@ class DeviceStepper:
         K.launch(K.k_correct, n, d["x"], d["v"], d["rho"], d["x0"], d["v0"], d["rho0"], d["a"], d["drho"],
                  d["ptype"], d["fixed"], n, dt, hdt, K.BOTH)
         self._stage(2, dt)
-        if sim.bodies and sim.has_fluid and dt > 0:
+        if sim.bodies and sim.has_fluid and dt > 0 and sim.case.fsi.structure_acceleration:
             for db in self.bodies:
                 K.launch(K.k_rows_accel, db.n, d["v"], d["v0"], db.idx, dt, d["aw"], db.n)
         sim.t += dt
@@ -481,7 +483,8 @@ class DeviceStepper:
                              hh, db.n)
             if dt > 0:
                 for db in self.bodies:
-                    K.launch(K.k_rows_rate, db.n, d["x"], d["v"], db.xs0, db.vs0, db.idx, dt, d["vbar"], d["aw"], db.n)
+                    K.launch(K.k_rows_rate, db.n, d["x"], d["v"], db.xs0, db.vs0, db.idx, dt, d["vbar"], d["aw"],
+                             bool(sim.case.fsi.structure_acceleration), db.n)
         sim.t += dt
         sim.step += 1
 

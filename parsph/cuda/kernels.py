@@ -451,14 +451,16 @@ def k_psi_stage(psi, psi0, dpsi, divu, div, ptype, n, stage, fac, hpdc):
 
 
 @KERNEL_JIT
-def k_rows_rate(x, v, xs0, vs0, rows, dt, vbar, aw, n):
-    """vbar = (x - xs0)/dt and aw = (v - vs0)/dt on structure rows (end of the multi-rate step)."""
+def k_rows_rate(x, v, xs0, vs0, rows, dt, vbar, aw, with_aw, n):
+    """vbar = (x - xs0)/dt and, with_aw (fsi.structure_acceleration), aw = (v - vs0)/dt on
+    structure rows (end of the multi-rate step)."""
     r = cuda.grid(1)
     if r < n:
         i = rows[r]
         for d in range(x.shape[1]):
             vbar[i, d] = (x[i, d] - xs0[r, d]) / dt
-            aw[i, d] = (v[i, d] - vs0[r, d]) / dt
+            if with_aw:
+                aw[i, d] = (v[i, d] - vs0[r, d]) / dt
 
 
 @KERNEL_JIT

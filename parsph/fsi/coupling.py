@@ -2,8 +2,10 @@
 the structure receives the exact opposite of every fluid-structure pair force.
 
 For the fluid a structure particle s is a boundary particle like a wall (Adami, Hu & Adams 2012):
-its pressure and density are extrapolated from the fluid (boundary.walls, with the structure's
-own acceleration a_s in the (g - a_s) term), its velocity enters the continuity equation and,
+its pressure and density are extrapolated from the fluid (boundary.walls; the (g - a_s) term
+uses a_s = 0 unless fsi.structure_acceleration, because the structure's acceleration is only
+known from the previous step and that lagged feedback drives light plates unstable), its
+velocity enters the continuity equation and,
 through the no-slip ghost velocity vw_s = 2 v_s - <v_f>, the viscous term. The volume it stands
 for is its reference volume V0_s: the fluid kernels see the mass mf_s = rho0_fluid V0_s, so
 V_s = mf_s / rho_s ~ V0_s whatever the structure's density.

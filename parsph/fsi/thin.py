@@ -11,7 +11,11 @@ kernel support needs about 2h/dp. The treatment here:
    point of its thickness column
 
        n_k = F_k^-T N0 / |F_k^-T N0|          (Nanson: the normal of the deformed mid-surface)
-       m_k = x_k - d0_k F_k N0                 (the material line through the thickness, mapped by F)
+       m_k = x_k - d0_k n_k                    (the thickness column stays normal and keeps its length)
+
+   cof(F) N0 = (F T1) x (F T2) (3D; rot(F T) in 2D) uses only F's in-plane columns, which the
+   many neighbours along the plate determine well; F's through-thickness column, from only
+   T/dp layers, is noisy (an elastic 2-layer plate went unstable with m_k = x_k - d0_k F_k N0).
 
 2. Culling (``cull``). A pair (i, j) of non-thin particles (fluid-fluid, fluid-wall) is dropped
    when its segment crosses the mid-surface patch of a thin particle k: d_i = (x_i - m_k).n_k and
@@ -96,22 +100,19 @@ def plate_geometry(x, F, body, ptype, tT, td0, axes, n, tn, tm):
                 f01 = 0.0
                 f10 = 0.0
                 f11 = 1.0
-            # cof(F) N0 (proportional to F^-T N0 for det F > 0); F N0 = column a of F
+            # cof(F) N0 (proportional to F^-T N0 for det F > 0): F applied to the in-plane direction
+            # only, rotated; F's through-thickness column (poorly resolved by 2 layers) is not used
             if a == 0:
                 c0 = f11
                 c1 = -f01
-                g0 = f00
-                g1 = f10
             else:
                 c0 = -f10
                 c1 = f00
-                g0 = f01
-                g1 = f11
             nn = np.sqrt(c0 * c0 + c1 * c1)
             tn[k, 0] = c0 / nn
             tn[k, 1] = c1 / nn
-            tm[k, 0] = x[k, 0] - td0[k] * g0
-            tm[k, 1] = x[k, 1] - td0[k] * g1
+            tm[k, 0] = x[k, 0] - td0[k] * tn[k, 0]
+            tm[k, 1] = x[k, 1] - td0[k] * tn[k, 1]
         else:
             M = np.empty((3, 3))
             for r in range(3):
@@ -134,7 +135,7 @@ def plate_geometry(x, F, body, ptype, tT, td0, axes, n, tn, tm):
             nn = np.sqrt(nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2])
             for r in range(3):
                 tn[k, r] = nv[r] / nn
-                tm[k, r] = x[k, r] - td0[k] * M[r, a]
+                tm[k, r] = x[k, r] - td0[k] * tn[k, r]
 
 
 @numba.njit(cache=True, inline="always")

@@ -67,10 +67,12 @@ def test_column_on_rigid_plate_pushes_with_its_weight(tmp_path):
 
 def test_subcycling_matches_single_rate(tmp_path):
     """The smoke dam break onto the soft plate: tip displacement with sub-cycling against one
-    common time step, at the end of the run (impact under way)."""
+    common time step, at the end of the run (impact under way). The added-mass step limit is off
+    here (with it this plate's fluid step falls to its own structure step: nothing to sub-cycle)."""
     tips = {}
     for mode in ("true", "false"):
-        sim = sim_of("fsi_smoke_2d.yaml", tmp_path / mode, f"fsi.subcycling={mode}", "structures[0].material.E=2e6")
+        sim = sim_of("fsi_smoke_2d.yaml", tmp_path / mode, f"fsi.subcycling={mode}", "structures[0].material.E=2e6",
+                     "fsi.added_mass_limit=0")
         s = sim.store
         i0 = np.flatnonzero(s.gid == sim.probe_gids[0])[0]
         gid = s.gid[i0]
