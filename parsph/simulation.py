@@ -183,7 +183,8 @@ class Simulation:
         self.subcycle = bool(self.bodies) and self.has_fluid and case.fsi.subcycling
         # added-mass limit of the multi-rate step (Fsi.added_mass_limit): with the fluid force held
         # over a fluid step, a plate much lighter than the fluid it moves (mass per area mu = rho_s T
-        # against the acoustic impedance rho_f c_f) rings up unless dt_f << mu / (rho_f c_f)
+        # against the acoustic impedance rho_f c_f) rings up unless dt_f << mu / (rho_f c_f); it
+        # applies while fluid touches a structure (_wetted)
         self.added_mass_dt = None
         if self.subcycle and case.fsi.added_mass_limit > 0:
             mu = min(st.material.rho0 * min(hi - lo for lo, hi in zip(st.lo, st.hi)) for st in case.structures)
@@ -549,11 +550,17 @@ class Simulation:
             if c.fluid.hpdc:
                 dt = min(dt, c.time.cfl * divergence.hpdc_time_step(s.p, s.rho, s.ptype, s.n_owned, self.h,
                                                                     c.fluid.hpdc_kp))
-            if self.subcycle and self.added_mass_dt is not None:
+            if self.subcycle and self.added_mass_dt is not None and self._wetted():
                 dt = min(dt, self.added_mass_dt)
         elif c.time.dt_max is not None:
             dt = c.time.dt_max
         return self.comm.allreduce_min(dt)
+
+    def _wetted(self) -> bool:
+        """True when fluid touches a structure (a non-zero coupling force on any rank, from the
+        last fluid evaluation): only then does the added-mass limit apply."""
+        rows = self.solid_rows[self.solid_rows < self.store.n_owned]
+        return self.comm.any(bool(np.any(self.store.afsi[rows] != 0.0)))
 
     def _clip_dt(self, dt: float) -> float:
         c = self.case

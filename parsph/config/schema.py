@@ -216,7 +216,7 @@ class Fsi:
                               "with a message (a guard against a mistyped modulus)")
     added_mass_limit: float = param(0.05, min=0.0, help="sub-cycling only: the fluid step is at most this times "
                                     "mu / (rho_f c_f), mu = rho_s T the mass per area of the lightest structure "
-                                    "(T its block's smallest extent); the held fluid force then stays stable on "
+                                    "(T its block's smallest extent), while fluid touches a structure; the held fluid force then stays stable on "
                                     "light plates (measured on a 4.4 kg/m^2 plate in oil: stable at 0.063, growing "
                                     "oscillation at 0.084 and above). 0 switches the limit off")
     structure_acceleration: bool = param(False, help="use the structure's mean acceleration over the previous step in "

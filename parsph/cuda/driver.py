@@ -75,6 +75,20 @@ def k_gather_rows(src, order, dst, n):
 
 
 @K.KERNEL_JIT
+def k_rows_absmax(a, rows, out, n):
+    """out[r] = max_d |a[rows[r], d]|."""
+    r = cuda.grid(1)
+    if r < n:
+        i = rows[r]
+        m = 0.0
+        for c in range(a.shape[1]):
+            v = abs(a[i, c])
+            if v > m:
+                m = v
+        out[r] = m
+
+
+@K.KERNEL_JIT
 def k_inverse(order, inv, n):
     k = cuda.grid(1)
     if k < n:
@@ -382,11 +396,23 @@ class DeviceStepper:
                 smax = c.fluid.hpdc_kp * math.sqrt(device_max(self.scr1, n))
                 hdt = sim.h / smax if smax > 0.0 else math.inf
                 dt = min(dt, c.time.cfl * hdt)
-            if sim.subcycle and sim.added_mass_dt is not None:  # as Simulation._fluid_dt
+            if sim.subcycle and sim.added_mass_dt is not None and self._wetted():  # as Simulation._fluid_dt
                 dt = min(dt, sim.added_mass_dt)
         elif c.time.dt_max is not None:
             dt = c.time.dt_max
         return dt
+
+    def _wetted(self) -> bool:
+        """Simulation._wetted on the device: any non-zero coupling force on a structure row
+        (per-row max |afsi| gathered on the device, then device_max)."""
+        for db in self.bodies:
+            if db.n == 0:
+                continue
+            out = cuda.device_array(db.n, dtype=np.float64)
+            K.launch(k_rows_absmax, db.n, self.d["afsi"], db.idx, out, db.n)
+            if device_max(out, db.n) > 0.0:
+                return True
+        return False
 
     def structure_dt(self) -> float:
         """bodies.Bodies.time_step: min over bodies of cfl h / (c_p + max |v|)."""
