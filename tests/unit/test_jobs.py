@@ -594,3 +594,38 @@ def test_max_wall_from_end_time(left, margin, expected):
         env["PARSPH_WALL_MARGIN"] = margin
     res = bash_c(f'source "{JOBS}/lib.sh"; parsph_max_wall', env)
     assert res.stdout.strip() == expected
+
+
+# --------------------------------------------------------------------------
+# dam_break_3d.sbatch: the full 3D tier through gpu.sbatch / cpu.sbatch
+# --------------------------------------------------------------------------
+
+def test_dam_break_3d_wrapper_runs_the_full_tier(job: Job):
+    res = job("dam_break_3d.sbatch", "--set", "output.snapshot_every=0.05", CASE=None, OUT=None)
+    assert res.returncode == 0, res.stdout + res.stderr
+    args = job.parsph_args
+    assert args[:6] == ["run", "cases/dam_break_elastic_plate_3d.yaml", "--out",
+                        "out/dam_break_elastic_plate_3d_dp0.001", "--restart", "auto"]
+    assert (REPO / args[1]).is_file()
+    assert args[args.index("--backend") + 1] == "cuda"
+    assert args[args.index("--max-wall") + 1] == "0h56m"
+    # the resolution first, the caller's arguments after it (a later --set wins)
+    assert args[-4:] == ["--set", "particles.dp=0.001", "--set", "output.snapshot_every=0.05"]
+    assert job.srun_calls[0].startswith("parsph run ")
+    d = sbatch_directives("dam_break_3d.sbatch")
+    assert "--gpus-per-task=1" in d and "--signal=USR1@300" in d
+    assert not any("--signal=B:" in x for x in d)
+
+
+def test_dam_break_3d_wrapper_cpu_template_dp_and_exit_codes(job: Job):
+    res = job("dam_break_3d.sbatch", CASE=None, OUT=None, PARSPH_TEMPLATE="cpu.sbatch", PARSPH_DP="0.002",
+              FAKE_PARSPH_RC=75)
+    assert res.returncode == 75, res.stdout + res.stderr
+    args = job.parsph_args
+    assert "--backend" not in args
+    assert args[3] == "out/dam_break_elastic_plate_3d_dp0.002" and args[-2:] == ["--set", "particles.dp=0.002"]
+    job.status("finished", 0)               # the guard of the template still applies
+    res = job("dam_break_3d.sbatch", FAKE_PARSPH_RC=1)
+    assert res.returncode == 0 and len(job.srun_calls) == 1
+    res = job("dam_break_3d.sbatch", CASE=None, OUT=None, PARSPH_TEMPLATE="nope.sbatch")
+    assert res.returncode == 1 and "PARSPH_TEMPLATE" in res.stderr

@@ -1,0 +1,76 @@
+# Case 2 in 3D: free oscillation of a cantilever plate of finite width (Gray, Monaghan & Swift
+#   2001, CMAME; VALIDATION.md case 2), no gravity.
+# Checks: TLSPH bending in 3D (F2nd with the 9-term basis, DHGC, RS): period and first peak of
+#   the tip against beam theory, energy conservation.
+# Set-up: the 2D case's plate (free length L = 0.2 m along x, thickness H = 0.02 m along z, root
+#   0.06 m clamped in a fixed base, SVK, rho = 1000, E = 2 MPa, nu = 0.3975) with a width
+#   b = 2 H = 0.04 m along y and free side faces; first-mode initial velocity
+#   v_z = V_f c_K f(x)/f(L), V_f = 0.01, c_K = 57.03 m/s (as in 2D, along the last axis).
+#   Width: 2 H, the narrow end of 2-4 H, so that the plate is a beam (b/L = 0.2) and the CI tier
+#   stays small (8 particles across at H/dp = 4).
+# Reference (which modulus): a plate with free sides carries its bending stress uniaxially
+#   (sigma_yy = 0 across the width: plane stress in the x-z plane), so the bending stiffness is
+#   E I (Euler-Bernoulli), not the plane-strain E I / (1 - nu^2) of the 2D case (an infinitely
+#   wide plate). For free sides this holds exactly in linear plate theory under uniform bending
+#   (the sections curve anticlastically, w = -kappa/2 (x^2 - nu y^2), M = E I kappa); only the
+#   clamp, which forbids the anticlastic curvature at the root, stiffens a boundary layer about
+#   b long there (estimate: period at most ~1-2 % shorter for b/L = 0.2, since about a quarter of the
+#   first mode's strain energy sits in the first 10 % of L); shear and rotary inertia lengthen it
+#   by ~0.5-1 % at L/H = 10. So the target is the beam value:
+#     omega^2 = E H^2 k^4 / (12 rho), k = 1.875/L: omega = 22.693 rad/s, T = 0.2769 s,
+#     A = V_f c_K / omega = 0.02513 m.
+#   (The plane-strain plate value, T = 0.2541 s, lies 8.2 % below: the 3 % criterion tells them apart.)
+# Tiers: CI   --set time.end=0.45 (H/dp = 4: 52 x 8 x 4 = 1 664 particles, 14 700 steps, 1.6 periods;
+#             ~20 min here on a loaded machine, 3.5 min of CPU). Measured (0.45 s): period
+#             0.3012 s, +8.8 % (FAILS the 3 % bar: 4 particles through the thickness is one kernel
+#             support, under-resolved), first peak 0.02626 m, +4.5 % (passes), KE + strain energy
+#             within 1.74 %
+#        full (this file, H/dp = 4, 1 s) and --set particles.dp=0.0025 (H/dp = 8, 13 000 particles,
+#             ~10x the CI cost per period: hours here) or 0.002 (H/dp = 10, the 2D CI resolution,
+#             26 000 particles: for a cluster)
+case:
+  name: cantilever_plate_3d
+  description: clamped plate of width 2H released with its first bending mode, V_f = 0.01
+dim: 3
+gravity: [0.0, 0.0, 0.0]
+particles:
+  dp: 0.005
+structures:
+  - name: plate
+    lo: [-0.06, -0.02, -0.01]
+    hi: [0.2, 0.02, 0.01]
+    material: {model: saint_venant_kirchhoff, rho0: 1000.0, E: 2.0e6, nu: 0.3975}
+    clamps:
+      - {lo: [-0.07, -0.03, -0.02], hi: [0.0, 0.03, 0.02]}
+    initial_velocity: {kind: cantilever_mode, vf: 0.01, root: 0.0, length: 0.2, axis: 0}
+domain:
+  lo: [-0.1, -0.05, -0.15]
+  hi: [0.3, 0.05, 0.15]
+time:
+  end: 1.0
+output:
+  snapshot_every: 0.02
+  diagnostics_every: 20
+  probes:
+    - {name: tip, point: [0.2, 0.001, 0.001], set: solid}
+report:
+  criteria:
+    - name: period within 3 % of 0.2769 s (beam, E)
+      kind: oscillation_period
+      column: tip_z
+      period: 0.2769
+      tolerance: 0.03
+    - name: first peak within 5 % of 0.02513 m
+      kind: oscillation_amplitude
+      column: tip_z
+      amplitude: 0.02513
+      tolerance: 0.05
+    - name: KE + strain energy drift below 2 % over the run
+      kind: conserved_quantity
+      columns: [solid_kinetic_energy, strain_energy]
+      tolerance: 0.02
+    - name: amplitude decay over 3 periods below 5 %
+      kind: amplitude_decay
+      column: tip_z
+      periods: 3
+      tolerance: 0.05

@@ -1,0 +1,108 @@
+# Case 5 in 3D: dam break onto an elastic plate spanning the tank (Liao, Hu & Sueyoshi 2015, APOR),
+#   the original study's headline case (VALIDATION.md case 5, "3D").
+# Checks: 3D moving and vanishing walls (the gate, lifted by its polynomial law and removed after
+#   0.15 s), impact on a clamped elastic plate, VEM + HPDC divergence control, in 3D.
+# Set-up: tank 0.8 x 0.2 x 0.6 m (x along the tank, y across, z up), water 0.2 x 0.2 x 0.4 m at
+#   the left wall (rho 997, nu 8.93e-7), gate at x = 0.2 m across the whole width (the 2D case's
+#   motion block, lifted along z), plate 0.004 x 0.2 x 0.09 m spanning the width, clamped at the
+#   floor (root 0.02 m in a clamped base below the floor), right face at x = 0.6 m, its side faces
+#   free next to the tank's side walls; E = 12 MPa, nu = 0.4, rho = 1161.54 (the enhanced model's
+#   authors). Variant: --set structures[0].material.E=3.5e6 --set structures[0].material.nu=0.45.
+#   Without divergence control: --set fluid.vem=false --set fluid.hpdc=false.
+# Gravity: not given, so the default for dim 3: (0, 0, -9.81).
+# This file: dp = 0.002 (the 2D case's resolution): 2 particles across the plate, 2.0 M water,
+#   3.5 M particles in all; too big for this machine (a GPU node or a CPU cluster job).
+# KNOWN LIMITATION: at dp = 0.002 the plate is 2 particles thick, thinner than the kernel support
+#   (4 dp): fluid pairs across the plate are not culled yet (VALIDATION.md "Thin plates"); all its
+#   particles use F1st (the F2nd moment matrix of a two-layer plate is singular).
+# Tiers (runtimes measured here, 2 shared cores; see the 3D section of benchmarks/README.md):
+#   CI     (very coarse, ~1-3 min here): the coarse tier's equivalent plate at dp = 0.02:
+#          --set particles.dp=0.02 --set walls.boxes[0].hi=[0.28,0.2,0.45]
+#          --set structures[0].lo=[0.56,0.0,-0.04] --set structures[0].clamps[0].lo=[0.54,-0.01,-0.05]
+#          --set structures[0].material.E=12000 --set structures[0].material.rho0=116.154
+#          --set output.probes[0].point=[0.58,0.1,0.09] --set time.end=0.25
+#          measured (1 rank, 14.5 min here under load, 1.8 min CPU): first contact t = 0.1194 s (bar
+#          0.12-0.25 s: 0.6 ms early), tip displacement positive, peak +0.0105 m at 0.174 s; at
+#          t = 0.179 s the health check stops the run (exit 3): a fluid particle at x = 0.27 m, where
+#          the 4 dp = 0.08 m thick gate was removed at 0.15 s, leaves the domain upwards at 8.9 m/s
+#   coarse (2 ranks here, first impact; see benchmarks/README.md for its wall time):
+#          dp = 0.01 cannot hold a 4 mm plate, so this tier uses a plate two particles (0.02 m)
+#          thick with the same right face, the same bending stiffness per width E h^3/12 and the
+#          same mass per area rho h: E = 12e6 (0.004/0.02)^3 = 96 kPa, rho = 1161.54 x 0.2 =
+#          232.308 (nu = 0.4), its tip then deflects like the 4 mm plate under the same load
+#          (beam theory); the gate is 4 dp thick:
+#          mpirun -n 2 parsph cases/dam_break_elastic_plate_3d.yaml --threads 1
+#          --set particles.dp=0.01 --set walls.boxes[0].hi=[0.24,0.2,0.45]
+#          --set structures[0].lo=[0.58,0.0,-0.02] --set structures[0].material.E=96000
+#          --set structures[0].material.rho0=232.308 --set output.probes[0].point=[0.59,0.1,0.09]
+#          --set time.end=0.4   (second resolution: the same with dp=0.0125, plate 0.025 thick:
+#          lo=[0.575,0.0,-0.025], E = 12e6 (0.004/0.025)^3 = 49152, rho0 = 185.846, probe x 0.5875)
+#          measured: dp = 0.01 (~80 000 particles) needs ~2 h here on 2 ranks to 0.4 s (not run);
+#          dp = 0.0125 (51 488 particles) on 2 ranks: 18.5 min to t = 0.163 s, no contact yet, then the
+#          health check stopped it (exit 3) as in the CI tier: fluid particles at x = 0.235 m, in the
+#          band of the lifted gate, leave the domain upwards at 9.8 m/s (the gate rises at up to
+#          6.3 m/s at t = 0.085 s and is removed at 0.15 s)
+#   full   the original study's resolution, dp = 0.001 (4 particles across the 4 mm plate;
+#          16 M water, ~22 M particles in all; GPU or CPU cluster nodes):
+#          --set particles.dp=0.001   (jobs/dam_break_3d.sbatch)
+case:
+  name: dam_break_elastic_plate_3d
+  description: 3D dam break through a lifted gate onto a clamped elastic plate spanning the tank
+dim: 3
+particles:
+  dp: 0.002
+fluid:
+  rho0: 997.0
+  u_ref: 2.8             # sqrt(2 g 0.4)
+  viscosity: laminar
+  nu: 8.93e-7
+  vem: true
+  hpdc: true
+fluid_blocks:
+  - name: water
+    lo: [0.0, 0.0, 0.0]
+    hi: [0.2, 0.2, 0.4]
+walls:
+  tanks:
+    - name: tank
+      lo: [0.0, 0.0, 0.0]
+      hi: [0.8, 0.2, 0.6]
+  boxes:
+    - name: gate
+      lo: [0.2, 0.0, 0.0]
+      hi: [0.208, 0.2, 0.45]
+  motions:
+    - group: gate
+      kind: translation
+      displacement: ["0", "0", "-285.115 * t**3 + 72.305 * t**2 + 0.1463 * t"]
+      until: 0.15
+structures:
+  - name: plate
+    lo: [0.596, 0.0, -0.02]
+    hi: [0.6, 0.2, 0.09]
+    material: {model: saint_venant_kirchhoff, rho0: 1161.54, E: 12.0e6, nu: 0.4}
+    clamps:
+      - {lo: [0.5, -0.01, -0.03], hi: [0.62, 0.21, 0.0]}
+domain:
+  lo: [-0.1, -0.1, -0.1]
+  hi: [0.9, 0.3, 1.2]
+time:
+  end: 1.0
+output:
+  snapshot_every: 0.01
+  diagnostics_every: 20
+  probes:
+    - {name: tip, point: [0.598, 0.1, 0.09], set: solid}
+report:
+  criteria:
+    - name: first fluid-plate contact between 0.12 and 0.25 s
+      kind: first_exceed
+      columns: [fsi_force_x, fsi_force_z]
+      threshold: 0.1         # N: the 2D case's 0.5 N/m times the 0.2 m width
+      t_lo: 0.12
+      t_hi: 0.25
+    - name: tip displacement positive (downstream) during the first impact
+      kind: extremum_sign
+      column: tip_x
+      window: [0.12, 0.4]
+      sign: 1
