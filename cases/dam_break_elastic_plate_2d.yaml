@@ -9,8 +9,9 @@
 # Thin plate: at dp = 0.002 the plate is two particles thick, thinner than the kernel support:
 #   the thin-plate treatment is on automatically (parsph.fsi.thin; the run log says so).
 # KNOWN ISSUE: at dp = 0.002 the run stops (health check) at t = 0.17 s, before the impact: the
-#   top-corner fluid particles next to the rising no-slip gate are dragged into it and launched
-#   upwards (Adami walls do not repel where the fluid pressure is ~0). Not fixed yet.
+#   top-corner fluid particles next to the rising gate get into it and are launched upwards
+#   (Adami walls do not repel where the fluid pressure is ~0; free slip stops the same way, at
+#   0.176 s). Not fixed yet.
 # Tiers: CI   --set time.end=0.05 (gate and start of the collapse)
 #        full (this file, dp = 0.002, 1 s) and --set particles.dp=0.001 (the original study's
 #        resolution; hours: use jobs/)
