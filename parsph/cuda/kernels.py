@@ -11,7 +11,7 @@ Device bodies (source module -> device functions):
   sph.smoothing      w, f
   fluid.eos          pressure, density
   boundary.walls     extrapolate_one                      (Adami wall/structure extrapolation)
-  fluid.wcsph        boundary_pair, thin_side, thin_copy, fluid_rates_one
+  fluid.wcsph        boundary_pair, thin_boundary, fluid_rates_one
   fluid.divergence   velocity/position divergence, inner_from_surface, VEM, HPDC
   fsi.coupling       structure_force_one
   solid.materials    stress_one, energy_one
@@ -134,9 +134,9 @@ KERNEL_JIT = cuda.jit(fastmath=False)
 w, f = smoothing.build(DEVICE_JIT)
 pressure, density = eos.build(DEVICE_JIT)
 extrapolate_one = walls.build(DEVICE_JIT, w)
-boundary_pair, thin_side, thin_copy, fluid_rates_one = wcsph.build(DEVICE_JIT, f)
+boundary_pair, thin_boundary, fluid_rates_one = wcsph.build(DEVICE_JIT, f)
 div_bodies = divergence.build(DEVICE_JIT, w, f)
-structure_force_one = coupling.build(DEVICE_JIT, f, boundary_pair, thin_side, thin_copy)
+structure_force_one = coupling.build(DEVICE_JIT, f, boundary_pair, thin_boundary)
 stress_one, energy_one = materials.build(DEVICE_JIT)
 hourglass_one, dhgc_one, rs_prepare_one, rs_one = stabilisation.build(DEVICE_JIT, w, f)
 first_one, second_one = pairs.build(DEVICE_JIT, stress_one, rs_prepare_one)

@@ -105,11 +105,57 @@ def build(jit, f_kernel):
         return ddx, ddy, ddz, ddx * ddx + ddy * ddy + ddz * ddz, pc, rho0 + pc / c2
 
     @jit
+    def thin_boundary(xi0, xi1, xi2, vi0, vi1, vi2, v, j, dx, dy, dz, three, rhoi, pi, mj, h, a_d, c0, rho0, gvec,
+                      eta2, viscosity, nu, alpha_av, no_slip, plates):
+        """Fluid particle i against thin-plate particle j (module docstring): j with the pressure
+        and ghost velocity of i's side, and its copies. Returns i's acceleration from them and their
+        continuity term sum_c (u_ij . r_ic) F_ic V_c; the FSI coupling (parsph.fsi.coupling) gives
+        j the opposite of the acceleration, from this same function."""
+        aw, tn, tm, tT, psd, vwsd = plates
+        r2max = 4.0 * h * h
+        sd = thin_side(xi0, xi1, xi2, j, tm, tn, three)
+        sg = 1.0 if sd == 1 else -1.0
+        pj = psd[j, sd]
+        rj = rho0 + pj / (c0 * c0)
+        du0 = vi0 - v[j, 0]
+        du1 = vi1 - v[j, 1]
+        du2 = (vi2 - v[j, 2]) if three else 0.0
+        w0 = vi0 - vwsd[j, sd, 0]
+        w1 = vi1 - vwsd[j, sd, 1]
+        w2 = (vi2 - vwsd[j, sd, 2]) if three else 0.0
+        n0 = tn[j, 0]
+        n1 = tn[j, 1]
+        n2 = tn[j, 2] if three else 0.0
+        b0 = gvec[0] - aw[j, 0]
+        b1 = gvec[1] - aw[j, 1]
+        b2 = (gvec[2] - aw[j, 2]) if three else 0.0
+        tj = tT[j]
+        nc = int(np.ceil(2.0 * h / tj - 1e-9)) - 1
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        dri = 0.0
+        for c in range(nc + 1):
+            ddx, ddy, ddz, rr2, pc, rc = thin_copy(c, sg, tj, n0, n1, n2, dx, dy, dz, pj, rj, b0, b1, b2, rho0,
+                                                   c0 * c0)
+            if rr2 >= r2max:
+                break  # copies only move away from i
+            fc = f_kernel(np.sqrt(rr2), h, a_d)
+            udc = du0 * ddx + du1 * ddy + du2 * ddz
+            dri += udc * fc * (mj / rc)
+            t0, t1, t2 = boundary_pair(ddx, ddy, ddz, rr2, fc, w0, w1, w2, udc, rhoi, rc, pi, pc, mj, h, c0, eta2,
+                                       viscosity, nu, alpha_av, no_slip)
+            ax += t0
+            ay += t1
+            az += t2
+        return ax, ay, az, dri
+
+    @jit
     def fluid_rates_one(i, x, v, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
                         diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
         # plates = (aw, tn, tm, tT, psd, vwsd): one tuple, because a call with more than 30
         # arguments compiles to CALL_FUNCTION_EX, which Numba cannot inline
-        aw, tn, tm, tT, psd, vwsd = plates
+        tT = plates[3]  # the plate thickness marks thin-plate particles (thin_boundary reads the rest)
         # Vectors are carried as three scalars (z = 0 in 2D): LLVM keeps them in registers,
         # which it cannot do for a[i, d] (a may alias x or v). The dim test is loop invariant.
         three = x.shape[1] == 3
@@ -152,35 +198,12 @@ def build(jit, f_kernel):
             du2 = (vi2 - v[j, 2]) if three else 0.0
             udr = du0 * dx + du1 * dy + du2 * dz
             if not jfluid and tT[j] > 0.0:
-                # thin plate: this side's pressure and ghost velocity, the particle and its copies
-                sd = thin_side(xi0, xi1, xi2, j, tm, tn, three)
-                sg = 1.0 if sd == 1 else -1.0
-                pj = psd[j, sd]
-                rj = rho0 + pj / (c0 * c0)
-                w0 = vi0 - vwsd[j, sd, 0]
-                w1 = vi1 - vwsd[j, sd, 1]
-                w2 = (vi2 - vwsd[j, sd, 2]) if three else 0.0
-                n0 = tn[j, 0]
-                n1 = tn[j, 1]
-                n2 = tn[j, 2] if three else 0.0
-                b0 = g0 - aw[j, 0]
-                b1 = g1 - aw[j, 1]
-                b2 = (g2 - aw[j, 2]) if three else 0.0
-                tj = tT[j]
-                nc = int(np.ceil(2.0 * h / tj - 1e-9)) - 1
-                for c in range(nc + 1):
-                    ddx, ddy, ddz, rr2, pc, rc = thin_copy(c, sg, tj, n0, n1, n2, dx, dy, dz, pj, rj, b0, b1, b2,
-                                                           rho0, c0 * c0)
-                    if rr2 >= r2max:
-                        break  # copies only move away from i
-                    fc = f_kernel(np.sqrt(rr2), h, a_d)
-                    udc = du0 * ddx + du1 * ddy + du2 * ddz
-                    dri += udc * fc * (mj / rc)
-                    t0, t1, t2 = boundary_pair(ddx, ddy, ddz, rr2, fc, w0, w1, w2, udc, rhoi, rc, pi, pc, mj, h,
-                                               c0, eta2, viscosity, nu, alpha_av, no_slip)
-                    ax += t0
-                    ay += t1
-                    az += t2
+                t0, t1, t2, dt = thin_boundary(xi0, xi1, xi2, vi0, vi1, vi2, v, j, dx, dy, dz, three, rhoi, pi, mj,
+                                               h, a_d, c0, rho0, gvec, eta2, viscosity, nu, alpha_av, no_slip, plates)
+                ax += t0
+                ay += t1
+                az += t2
+                dri += dt
                 continue
             dri += udr * fij * vj
             if not jfluid:
@@ -218,10 +241,10 @@ def build(jit, f_kernel):
             a[i, 2] = az + g2
         drho[i] = rhoi * dri - 2.0 * delta * h * c0 * diff
 
-    return boundary_pair, thin_side, thin_copy, fluid_rates_one
+    return boundary_pair, thin_boundary, fluid_rates_one
 
 
-_boundary_pair, _thin_side, _thin_copy, _fluid_rates_one = build(CPU_JIT, smoothing.f)
+_boundary_pair, _thin_boundary, _fluid_rates_one = build(CPU_JIT, smoothing.f)
 
 
 @PARALLEL_JIT

@@ -21,7 +21,7 @@ p_VEM) and HPDC (psi = 0 on the boundary) of fluid.divergence. Each pair therefo
 the negative to the structure: sum_f m_f a_f^(from structures) + sum_s f_s = 0 to round-off
 (tests/unit/test_fsi.py). Gravity is not part of a_{f<-s}. A thin-plate particle (parsph.fsi.thin)
 also receives the opposite of the forces of its copies (fluid.wcsph docstring), evaluated by the
-same functions (wcsph thin_side, thin_copy, boundary_pair) on the same numbers.
+same function (wcsph thin_boundary) on the same numbers.
 
 The body runs over owned structure particles and sums over their fluid neighbours (the
 neighbour list of a non-fluid particle lists fluid neighbours only), in list order, so it is
@@ -38,12 +38,12 @@ from parsph.particles.fields import FLUID, SOLID
 from parsph.sph import smoothing
 
 
-def build(jit, f_kernel, boundary_pair, thin_side, thin_copy):
+def build(jit, f_kernel, boundary_pair, thin_boundary):
     @jit
     def structure_force_one(j, x, v, vw, rho, p, mf, m, ptype, start, nbr, h, a_d, c0, viscosity, nu,
                             alpha_av, no_slip, inner, tic, pvem, vem, psi, hpdc, out, rho0, gvec, plates):
         """out_j = -(1/m_j) sum_f m_f a_{f<-j} (module docstring)."""
-        aw, tn, tm, tT, psd, vwsd = plates  # one tuple: see fluid.wcsph.fluid_rates_one
+        tT = plates[3]  # one tuple: see fluid.wcsph.fluid_rates_one
         three = x.shape[1] == 3
         eta2 = 0.01 * h * h
         r2max = 4.0 * h * h
@@ -57,18 +57,6 @@ def build(jit, f_kernel, boundary_pair, thin_side, thin_copy):
         pj = p[j]
         mj = mf[j]
         thin = tT[j] > 0.0
-        if thin:
-            n0 = tn[j, 0]
-            n1 = tn[j, 1]
-            n2 = tn[j, 2] if three else 0.0
-            b0 = gvec[0] - aw[j, 0]
-            b1 = gvec[1] - aw[j, 1]
-            b2 = (gvec[2] - aw[j, 2]) if three else 0.0
-            tj = tT[j]
-            nc = int(np.ceil(2.0 * h / tj - 1e-9)) - 1
-        else:
-            n0 = n1 = n2 = b0 = b1 = b2 = tj = 0.0
-            nc = 0
         for k in range(start[j], start[j + 1]):
             i = nbr[k]
             if ptype[i] != FLUID:
@@ -93,30 +81,9 @@ def build(jit, f_kernel, boundary_pair, thin_side, thin_copy):
                 pi = -pi
             if thin:
                 # this side's pressure and ghost velocity, the particle and its copies (fluid.wcsph)
-                sd = thin_side(x[i, 0], x[i, 1], x[i, 2] if three else 0.0, j, tm, tn, three)
-                sg = 1.0 if sd == 1 else -1.0
-                ps = psd[j, sd]
-                rs = rho0 + ps / (c0 * c0)
-                w0 = v[i, 0] - vwsd[j, sd, 0]
-                w1 = v[i, 1] - vwsd[j, sd, 1]
-                w2 = (v[i, 2] - vwsd[j, sd, 2]) if three else 0.0
-                t0 = 0.0
-                t1 = 0.0
-                t2 = 0.0
-                for cc in range(nc + 1):
-                    ddx, ddy, ddz, rr2, pc, rc = thin_copy(cc, sg, tj, n0, n1, n2, dx, dy, dz, ps, rs, b0, b1, b2,
-                                                           rho0, c0 * c0)
-                    if rr2 >= r2max:
-                        break
-                    fc = f_kernel(np.sqrt(rr2), h, a_d)
-                    udc = du0 * ddx + du1 * ddy + du2 * ddz
-                    u0, u1, u2 = boundary_pair(ddx, ddy, ddz, rr2, fc, w0, w1, w2, udc, rho[i], rc, pi, pc, mj, h,
-                                               c0, eta2, viscosity, nu, alpha_av, no_slip)
-                    # the fluid sums ax += u per copy; -m_i (sum u) differs from sum(-m_i u) only by
-                    # round-off, so keep the fluid's order: accumulate, then scale
-                    t0 += u0
-                    t1 += u1
-                    t2 += u2
+                t0, t1, t2, _ = thin_boundary(x[i, 0], x[i, 1], x[i, 2] if three else 0.0, v[i, 0], v[i, 1],
+                                              v[i, 2] if three else 0.0, v, j, dx, dy, dz, three, rho[i], pi, mj, h,
+                                              a_d, c0, rho0, gvec, eta2, viscosity, nu, alpha_av, no_slip, plates)
             else:
                 t0, t1, t2 = boundary_pair(dx, dy, dz, r2, fij, w0, w1, w2, udr, rho[i], rhoj, pi, pj, mj, h,
                                            c0, eta2, viscosity, nu, alpha_av, no_slip)
@@ -142,7 +109,7 @@ def build(jit, f_kernel, boundary_pair, thin_side, thin_copy):
     return structure_force_one
 
 
-_structure_force_one = build(CPU_JIT, smoothing.f, wcsph._boundary_pair, wcsph._thin_side, wcsph._thin_copy)
+_structure_force_one = build(CPU_JIT, smoothing.f, wcsph._boundary_pair, wcsph._thin_boundary)
 
 
 @PARALLEL_JIT
