@@ -1,6 +1,6 @@
 """2D dam-break benchmark: particle-steps per second at 1 and 2 Numba threads, memory per particle.
 
-    python benchmarks/fluid_2d.py [--fluid 50000] [--steps 200] [--threads 1 2]
+    python benchmarks/fluid_2d.py [--fluid 50000] [--steps 200] [--threads 1 2] [--set KEY=VALUE ...]
 
 Builds the dam break of cases/dam_break_2d.yaml at the resolution that gives about --fluid fluid
 particles, compiles and warms up (20 steps), then times --steps steps per thread count on the
@@ -34,6 +34,8 @@ def main():
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--json", help="also write the results here")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="case override, e.g. --set fluid.vem=true --set fluid.hpdc=true (repeatable)")
     args = ap.parse_args()
 
     from parsph.config.load import load_case
@@ -43,7 +45,7 @@ def main():
 
     a = 0.146
     dp = a * math.sqrt(2.0 / args.fluid)
-    case = load_case(REPO / "cases" / "dam_break_2d.yaml", Case, [f"particles.dp={dp}", "time.end=100"])
+    case = load_case(REPO / "cases" / "dam_break_2d.yaml", Case, [f"particles.dp={dp}", "time.end=100", *args.set])
     sim = Simulation(case, tempfile.mkdtemp(prefix="parsph-bench-"))
     s = sim.store
     n = s.n
@@ -59,6 +61,7 @@ def main():
         pairs += int((((x[js] - x[i]) ** 2).sum(axis=1) < (2 * sim.h) ** 2).sum())
     results = {"particles": n, "fluid": nf, "dp": dp, "a_over_dp": a / dp, "steps": args.steps,
                "mean_neighbours_in_support": pairs / n, "runs": []}
+    print(f"overrides: {' '.join(args.set) or 'none'}")
     print(f"dam break 2D: {n} particles ({nf} fluid), dp = {dp:.3e} m, a/dp = {a / dp:.0f}, "
           f"{pairs / n:.1f} neighbours within 2h per particle, {sim.nlist.nbr.size / n:.1f} in the list")
     for th in args.threads:

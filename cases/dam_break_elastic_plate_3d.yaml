@@ -12,19 +12,21 @@
 # Gravity: not given, so the default for dim 3: (0, 0, -9.81).
 # This file: dp = 0.002 (the 2D case's resolution): 2 particles across the plate, 2.0 M water,
 #   3.5 M particles in all; too big for this machine (a GPU node or a CPU cluster job).
-# KNOWN LIMITATION: at dp = 0.002 the plate is 2 particles thick, thinner than the kernel support
-#   (4 dp): fluid pairs across the plate are not culled yet (VALIDATION.md "Thin plates"); all its
-#   particles use F1st (the F2nd moment matrix of a two-layer plate is singular).
+# Thin plate: at dp = 0.002 the plate is 2 particles thick, thinner than the kernel support
+#   (4 dp): the thin-plate treatment (parsph.fsi.thin) is on automatically; all its particles use
+#   F1st (the F2nd moment matrix of a two-layer plate is singular).
 # Tiers (runtimes measured here, 2 shared cores; see the 3D section of benchmarks/README.md):
 #   CI     (very coarse, ~1-3 min here): the coarse tier's equivalent plate at dp = 0.02:
 #          --set particles.dp=0.02 --set walls.boxes[0].hi=[0.28,0.2,0.45]
 #          --set structures[0].lo=[0.56,0.0,-0.04] --set structures[0].clamps[0].lo=[0.54,-0.01,-0.05]
 #          --set structures[0].material.E=12000 --set structures[0].material.rho0=116.154
 #          --set output.probes[0].point=[0.58,0.1,0.09] --set time.end=0.25
-#          measured (1 rank, 14.5 min here under load, 1.8 min CPU): first contact t = 0.1194 s (bar
-#          0.12-0.25 s: 0.6 ms early), tip displacement positive, peak +0.0105 m at 0.174 s; at
-#          t = 0.179 s the health check stops the run (exit 3): a fluid particle at x = 0.27 m, where
-#          the 4 dp = 0.08 m thick gate was removed at 0.15 s, leaves the domain upwards at 8.9 m/s
+#          measured before the wall pressure clip (1 rank, 14.5 min here under load): first
+#          contact t = 0.1194 s, then at t = 0.179 s the health check stopped the run (exit 3): a
+#          fluid particle carried up by the accelerating gate left the domain at 8.9 m/s (the 2D
+#          case's gate problem, see its header). With the clip on every wall and structure
+#          (walls.pressure_clip = all), to 0.25 s (22 min, 1 thread, shared cores): no stop; first
+#          contact (0.1 N) t = 0.1647 s; tip displacement positive, +0.0318 m at 0.245 s
 #   coarse (2 ranks here, first impact; see benchmarks/README.md for its wall time):
 #          dp = 0.01 cannot hold a 4 mm plate, so this tier uses a plate two particles (0.02 m)
 #          thick with the same right face, the same bending stiffness per width E h^3/12 and the

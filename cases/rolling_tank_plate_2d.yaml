@@ -24,9 +24,15 @@ fluid:
   u_ref: 1.5             # sqrt(2 g depth) = 1.5 m/s plus the tank's motion
   viscosity: laminar
   nu: 5.0e-5
+# two blocks that end at the plate's faces: the plate (0.3025..0.3065) is off the lattice of a
+# block starting at x = 0 by dp/4, which put oil 0.25 dp from its right face and 0.75 dp from its
+# particles, below the 0.5 dp criterion from the start; each block's lattice starts at its own lo
 fluid_blocks:
-  - name: oil
+  - name: oil_left
     lo: [0.0, 0.0]
+    hi: [0.3025, 0.115]
+  - name: oil_right
+    lo: [0.3065, 0.0]
     hi: [0.609, 0.115]
 walls:
   tanks:

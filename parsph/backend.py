@@ -15,7 +15,9 @@ import numba
 JIT_FLAGS = dict(cache=True, fastmath=False, error_model="numpy")
 
 CPU_JIT = numba.njit(inline="always", **JIT_FLAGS)
-PARALLEL_JIT = numba.njit(parallel=True, **JIT_FLAGS)
+# PARSPH_SERIAL_KERNELS=1 compiles the particle loops serially (prange as range): for debugging
+# with NUMBA_BOUNDSCHECK=1, whose checks are unreliable inside parallel loops (numba#9380).
+PARALLEL_JIT = numba.njit(parallel=os.environ.get("PARSPH_SERIAL_KERNELS", "0") in ("", "0"), **JIT_FLAGS)
 SERIAL_JIT = numba.njit(**JIT_FLAGS)
 
 

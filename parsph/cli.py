@@ -85,8 +85,24 @@ def _summary(case) -> str:
                      + (f" (alpha = {alpha:g})" if hg == "constant" else "") + f", RS {'on' if rs else 'off'}")
         dts.append((f"structure '{s.name}'", case.time.cfl * case.h / cp))
     dt = min(d for _, d in dts) if dts else float("nan")
-    lines.append(f"  total {len(data['gid'])} particles; dt ~ {dt:.3e} s ({min(dts, key=lambda t: t[1])[0] if dts else '-'}), "
-                 f"~{case.time.end / dt:.0f} steps")
+    n = len(data['gid'])
+    if case.structures and case.fluid_blocks and case.fsi.subcycling:
+        # multi-rate: fluid steps at the fluid CFL step (at most the added-mass limit while wetted),
+        # the structures sub-cycled inside them at their own step
+        from parsph.simulation import added_mass_dt
+
+        dtf = dts[0][1]
+        lim = added_mass_dt(case)
+        lines.append(f"  total {n} particles; fluid dt ~ {dtf:.3e} s (acoustic CFL)"
+                     + (f", at most {lim:.3e} s while fluid touches a structure (fsi.added_mass_limit)"
+                        if lim is not None and lim < dtf else ""))
+        wet = min(dtf, lim) if lim is not None else dtf
+        steps = f"~{case.time.end / dtf:.0f} fluid steps dry" + (
+            f", ~{case.time.end / wet:.0f} if wetted throughout" if wet < dtf else "")
+        lines.append(f"  {steps}; structures sub-cycled at dt ~ {dt:.3e} s, ~{case.time.end / dt:.0f} sub-steps")
+    else:
+        lines.append(f"  total {n} particles; dt ~ {dt:.3e} s ({min(dts, key=lambda t: t[1])[0] if dts else '-'}), "
+                     f"~{case.time.end / dt:.0f} steps")
     return "\n".join(lines)
 
 

@@ -49,7 +49,12 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
     rho0, c0 = case.fluid.rho0, case.fluid.c0
     layers_default = int(math.ceil(2.0 * case.h / dp - 1e-9))
     blocks: list[generate.Block] = []
-    # fluid is not generated inside structures and wall boxes (a plate standing in the water, a gate)
+    # fluid is not generated inside structures and wall boxes (a plate standing in the water, a
+    # gate). A box off the fluid lattice leaves fluid centres between 0 and dp from its faces
+    # (nearest-volume rounding: the overlap or gap is below dp/2 either way); a case that needs
+    # the fluid exactly dp/2 from a face splits its fluid into blocks that end at the faces
+    # (case 3). Removing centres within dp/2 instead was tried: it leaves a gap of up to 1.5 dp on
+    # one side of an off-lattice plate, whose start-up ringing tripled the coarse case-3 plate load.
     solids_boxes = [(np.asarray(b.lo), np.asarray(b.hi)) for b in list(case.structures) + list(case.walls.boxes)]
     for b in case.fluid_blocks:
         x = generate.lattice(b.lo, b.hi, dp)
@@ -92,6 +97,9 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
             data["body"][sl] = k - n_before_solids
         off += b.n
     data["vbar"] = data["v"].copy()
+    # F = I in the reference state, so a snapshot before the first evaluation has zero stress
+    data["F"] = np.zeros((n, dim, dim))
+    data["F"][data["ptype"] == SOLID] = np.eye(dim)
     set_fluid_mass(data, rho0)
     return data, table
 
@@ -101,6 +109,16 @@ def set_fluid_mass(data: dict, rho0: float) -> None:
     particles rho0_fluid V0, so that a structure particle stands for the same fluid volume
     (m/rho = V0) as a wall particle whatever the structure's own density."""
     data["mf"] = np.where(data["ptype"] == SOLID, rho0 * data["V0"], data["m"])
+
+
+def added_mass_dt(case) -> float | None:
+    """The multi-rate fluid step limit while fluid touches a structure (fsi.added_mass_limit):
+    limit * mu / (rho_f c_f), mu = rho_s T of the lightest structure (T its block's smallest
+    extent); None without fluid, structures or limit."""
+    if not (case.structures and case.fluid_blocks and case.fsi.added_mass_limit > 0 and case.fluid.c0):
+        return None
+    mu = min(st.material.rho0 * min(hi - lo for lo, hi in zip(st.lo, st.hi)) for st in case.structures)
+    return case.fsi.added_mass_limit * mu / (case.fluid.rho0 * case.fluid.c0)
 
 
 def default_domain(case, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -185,10 +203,7 @@ class Simulation:
         # over a fluid step, a plate much lighter than the fluid it moves (mass per area mu = rho_s T
         # against the acoustic impedance rho_f c_f) rings up unless dt_f << mu / (rho_f c_f); it
         # applies while fluid touches a structure (_wetted)
-        self.added_mass_dt = None
-        if self.subcycle and case.fsi.added_mass_limit > 0:
-            mu = min(st.material.rho0 * min(hi - lo for lo, hi in zip(st.lo, st.hi)) for st in case.structures)
-            self.added_mass_dt = case.fsi.added_mass_limit * mu / (self.rho0 * self.c0)
+        self.added_mass_dt = added_mass_dt(case) if self.subcycle else None
         self.substeps = 1
         self.solid_rows = np.zeros(0, np.int64)
         self._stop_signal = None
@@ -400,6 +415,10 @@ class Simulation:
             self._remove_expired_groups()
         n = s.n_owned
         if not from_checkpoint:
+            # a NaN position would give garbage cell keys (out-of-bounds writes) below: stop first
+            bad = not np.isfinite(s.x[:n]).all()
+            if self.comm.any(bad):
+                raise HealthError(self.health_check() if bad else None)
             s.xb[:n] = s.x[:n]
         self._maybe_rebalance()
         self.halo.migrate(s)
@@ -412,6 +431,7 @@ class Simulation:
         self._fluid_rows = np.flatnonzero(s.ptype[: s.n_owned] == FLUID)
         self._div = np.zeros(s.n)
         self._acc = np.zeros((s.n, self.dim))
+        self._acc2 = np.zeros((s.n, self.dim))
         if self.bodies:
             self.bodies.rebuild(s, self.comm, self.halo)
         self.builds += 1
@@ -477,35 +497,47 @@ class Simulation:
             self.culled = int(len(nl.nbr) - len(nbr))
         self.fluid_lists = (start, nbr)  # the lists the fluid kernels used (tests, diagnostics)
         no_slip = c.walls.slip == "no_slip"
+        clip = walls.CLIP_MODES[c.walls.pressure_clip]
         walls.extrapolate_walls(s.x, v, s.rho, s.p, s.vw, s.aw, s.ptype, start, nbr, n, self.h, self.a_d,
-                                self.gvec, self.c2, self.rho0, no_slip, s.tn, s.tm, s.tT, s.psd, s.vwsd)
+                                self.gvec, self.c2, self.rho0, no_slip, clip, s.tn, s.tm, s.tT, s.psd, s.vwsd)
         self.halo.refresh(s, ("p", "rho", "vw"), WALL)  # ghost walls get their owner's extrapolation
         if self.bodies:
             self.halo.refresh(s, ("p", "rho", "vw", "psd", "vwsd") if self.thin else ("p", "rho", "vw"), SOLID)
         visc = wcsph.VISCOSITY[c.fluid.viscosity]
         fl = c.fluid
-        plates = (s.aw, s.tn, s.tm, s.tT, s.psd, s.vwsd)
-        if fl.vem or fl.hpdc:
-            divergence.velocity_divergence(s.x, v, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d,
-                                           self._div)
+        plates = (s.aw, s.tn, s.tm, s.tT, s.psd, s.vwsd, clip)
         if fl.vem:
-            divergence.inner_set(s.x, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d, self.dim, s.inner,
-                                 threshold=fl.surface_threshold, surface=s.surface,
-                                 exchange=lambda _: self.halo.refresh(s, ("surface",), FLUID))
+            # div u and the inner set's pass 1 (div r) in one loop, then pass 2 (divergence.inner_set)
+            thr = fl.surface_threshold if fl.surface_threshold is not None else divergence.DIV_R_THRESHOLD[self.dim]
+            divergence.divergence_and_surface(s.x, v, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d,
+                                              float(thr), self._div, s.surface)
+            self.halo.refresh(s, ("surface",), FLUID)
+            divergence.inner_from_surface(s.x, s.ptype, s.surface, start, nbr, n, self.h, s.inner)
             if self.bodies:  # the coupling kernel reads the flags of fluid neighbours, ghosts included
                 self.halo.refresh(s, ("inner",), FLUID)
+        elif fl.hpdc:
+            divergence.velocity_divergence(s.x, v, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d,
+                                           self._div)
         wcsph.fluid_rates(s.x, v, s.vw, s.rho, s.p, s.mf, s.ptype, start, nbr, n, self.h, self.a_d,
                           self.gvec, self.c0, self.rho0, wcsph.DIFFUSION[fl.diffusion], fl.delta,
                           visc, fl.nu, fl.alpha, no_slip, s.a, s.drho, s.inner, fl.vem, plates)
         fluid = self._fluid_rows
-        if fl.vem:
+        if fl.vem and fl.hpdc:  # both accelerations in one loop, added in the order of the branches below
+            divergence.vem_pressure(s.rho, s.divu, self.c0, self.dt, s.ptype, n, s.pvem)
+            self.halo.refresh(s, ("pvem", "psi"), FLUID)
+            divergence.vem_hpdc_acceleration(s.x, s.rho, s.mf, s.ptype, s.pvem, s.inner, s.psi, start, nbr, n,
+                                             self.h, self.a_d, self._acc, self._acc2)
+            s.a[fluid] += self._acc[fluid]
+            s.a[fluid] += self._acc2[fluid]
+            divergence.hpdc_rate(s.psi, self._div, s.p, s.rho, s.ptype, n, self.c0, fl.hpdc_kp, self.h, s.dpsi)
+        elif fl.vem:
             # p_VEM from the previous step's divergence and step (zero on the first step)
             divergence.vem_pressure(s.rho, s.divu, self.c0, self.dt, s.ptype, n, s.pvem)
             self.halo.refresh(s, ("pvem",), FLUID)
             divergence.vem_acceleration(s.x, s.rho, s.mf, s.ptype, s.pvem, s.inner, start, nbr, n, self.h,
                                         self.a_d, self._acc)
             s.a[fluid] += self._acc[fluid]
-        if fl.hpdc:
+        elif fl.hpdc:
             self.halo.refresh(s, ("psi",), FLUID)
             divergence.hpdc_acceleration(s.x, s.rho, s.mf, s.ptype, s.psi, start, nbr, n, self.h, self.a_d,
                                          self._acc)
@@ -734,7 +766,8 @@ class Simulation:
         for p in self.case.output.probes:
             sel = np.flatnonzero(data["ptype"] == SET_TYPES[p.set])
             if sel.size == 0:
-                raise ValueError(f"output.probes '{p.name}': the case has no {p.set} particles")
+                raise ConfigError([f"output.probes '{p.name}': the case has no {p.set} particles (set: "
+                                   f"{', '.join(n for n in SET_TYPES if (data['ptype'] == SET_TYPES[n]).any())})"])
             pos = data["X"][sel] if p.set == "solid" else data["x"][sel]
             d = ((pos - np.asarray(p.point)) ** 2).sum(axis=1)
             gids.append(int(data["gid"][sel[np.argmin(d)]]))
@@ -796,7 +829,10 @@ class Simulation:
             if c.time.max_steps is not None and self.step >= c.time.max_steps:
                 reason = "max_steps"
                 break
-            self.advance()
+            try:
+                self.advance()
+            except HealthError as e:  # raised on every rank together (collective test)
+                return self._fail(e.args[0])
             step = self.step
             if self._fault is not None and self._fault == (comm.rank, step):
                 raise RuntimeError(f"fault injected by PARSPH_FAULT on rank {comm.rank} at step {step}")

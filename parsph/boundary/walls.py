@@ -13,12 +13,26 @@ sign((x_f - m_i) . n_i) = -1 and +1 (m_i, n_i: the mid-surface point and normal 
 column): psd[i, side] and vwsd[i, side] are what fluid on that side sees (the fluid kernels look
 them up by the side of the fluid particle); p, rho, vw keep the two-sided values for output.
 
+Pressure clip (``walls.pressure_clip``): p_w = max(p_w, p_min_i), p_min_i = 0 where the clip
+applies and -inf elsewhere (``pressure_floor``; mode 1 "accelerating", the default: wall particles
+with a non-zero prescribed acceleration a_w; mode 2 "all"; mode 0 "none"). Adami's (g - a_w) term
+takes the whole acceleration, but a wall moving along itself does not carry the fluid with it:
+only the normal part is physical. Case 5's gate lifts at up to 15 g, so the gate particles above
+the water's top corner get a large negative pressure and pull that corner into the gate (it then
+rides up inside and leaves the domain); clipping removes the suction. At fixed walls the negative
+values above a free surface are the consistent hydrostatic extrapolation (clipping them everywhere,
+mode "all", lets a hydrostatic tank's surface corners drift: max |v| 3.6 mm/s against 2.7 mm/s
+at H/dp = 20), so the default leaves them. TrixiParticles clips every dummy-particle pressure for
+the same "sticking" artefact.
+
 A wall particle without fluid neighbours keeps p = 0, rho = rho_0. The wall's own velocity
 ``v_w`` enters the continuity equation of the fluid (moving walls, Adami eq. 22-23); ``a_w`` is
 the wall's prescribed acceleration (zero for fixed walls; for a structure particle zero, or its
 mean acceleration over the previous step with fsi.structure_acceleration).
 """
 from __future__ import annotations
+
+import math
 
 import numba
 import numpy as np
@@ -28,11 +42,32 @@ from parsph.particles.fields import SOLID, WALL
 from parsph.sph import smoothing
 
 
-def build(jit, w_kernel):
+CLIP_MODES = {"none": 0, "accelerating": 1, "all": 2}
+"""walls.pressure_clip -> the integer mode the kernels take."""
+
+
+def build_pressure_floor(jit):
     @jit
-    def extrapolate_one(i, x, v, rho, p, vw, a_wall, start, nbr, h, a_d, gvec, c2, rho0, no_slip, tn, tm, tT, psd,
-                        vwsd):
+    def pressure_floor(mode, a_wall, i, three):
+        """The floor of wall particle i's extrapolated pressure: 0 where the clip applies (module
+        docstring), -inf elsewhere."""
+        if mode == 2:
+            return 0.0
+        if mode == 1 and (a_wall[i, 0] != 0.0 or a_wall[i, 1] != 0.0 or (three and a_wall[i, 2] != 0.0)):
+            return 0.0
+        return -math.inf
+
+    return pressure_floor
+
+
+def build(jit, w_kernel):
+    pressure_floor = build_pressure_floor(jit)
+
+    @jit
+    def extrapolate_one(i, x, v, rho, p, vw, a_wall, start, nbr, h, a_d, gvec, c2, rho0, no_slip, clip_mode, tn, tm,
+                        tT, psd, vwsd):
         three = x.shape[1] == 3  # vectors as three scalars, z = 0 in 2D (see fluid.wcsph)
+        p_min = pressure_floor(clip_mode, a_wall, i, three)
         r2max = 4.0 * h * h
         thin = tT[i] > 0.0
         xi0 = x[i, 0]
@@ -96,7 +131,7 @@ def build(jit, w_kernel):
             for sd in range(2):
                 sws = sw_1 if sd == 1 else sw_0
                 if sws > 0.0:
-                    psd[i, sd] = ((sp_1 + srg_1) if sd == 1 else (sp_0 + srg_0)) / sws
+                    psd[i, sd] = max(((sp_1 + srg_1) if sd == 1 else (sp_0 + srg_0)) / sws, p_min)
                 else:
                     psd[i, sd] = 0.0
                 if no_slip and sws > 0.0:
@@ -109,7 +144,7 @@ def build(jit, w_kernel):
                         vwsd[i, sd, d] = v[i, d]
         sw = sw_0 + sw_1
         if sw > 0.0:
-            pw = (sp_0 + sp_1 + srg_0 + srg_1) / sw
+            pw = max((sp_0 + sp_1 + srg_0 + srg_1) / sw, p_min)
             p[i] = pw
             rho[i] = rho0 + pw / c2
             if no_slip:
@@ -131,11 +166,11 @@ _extrapolate_one = build(CPU_JIT, smoothing.w)
 
 
 @PARALLEL_JIT
-def extrapolate_walls(x, v, rho, p, vw, a_wall, ptype, start, nbr, n, h, a_d, gvec, c2, rho0, no_slip, tn, tm, tT,
-                      psd, vwsd):
+def extrapolate_walls(x, v, rho, p, vw, a_wall, ptype, start, nbr, n, h, a_d, gvec, c2, rho0, no_slip, clip_mode, tn,
+                      tm, tT, psd, vwsd):
     """Adami extrapolation for every owned wall and structure particle (see module docstring;
     structure particles are moving walls for the fluid, parsph.fsi.coupling)."""
     for i in numba.prange(n):
         if ptype[i] == WALL or ptype[i] == SOLID:
-            _extrapolate_one(i, x, v, rho, p, vw, a_wall, start, nbr, h, a_d, gvec, c2, rho0, no_slip, tn, tm, tT,
-                             psd, vwsd)
+            _extrapolate_one(i, x, v, rho, p, vw, a_wall, start, nbr, h, a_d, gvec, c2, rho0, no_slip, clip_mode, tn,
+                             tm, tT, psd, vwsd)

@@ -138,6 +138,11 @@ class WallMotion:
 @dataclass(frozen=True)
 class Walls:
     slip: Literal["no_slip", "free_slip"] = param("no_slip", help="wall condition of the viscous term")
+    pressure_clip: Literal["accelerating", "all", "none"] = param(
+        "accelerating", help="clip the extrapolated wall pressure at 0 (no fluid-wall suction): accelerating: where "
+        "the wall particle's prescribed acceleration is non-zero (a lifted gate, a rolling tank; Adami's (g - a_w) "
+        "term pulls the fluid into a wall accelerating along itself); all: every wall and structure particle; "
+        "none: Adami's form everywhere")
     tanks: tuple[Tank, ...] = param((), help="tanks: wall layers around an inner box")
     boxes: tuple[WallBox, ...] = param((), help="boxes filled with wall particles")
     motions: tuple[WallMotion, ...] = param((), help="prescribed rigid motions of tanks or wall boxes")
@@ -345,7 +350,15 @@ class Case:
         if not self.fluid_blocks and not self.walls.tanks and not self.walls.boxes and not self.structures:
             errs.append(("fluid_blocks", "the case has no particles: add fluid_blocks, walls or structures"))
         for k, b in enumerate(self.structures):
-            errs += [(f"structures[{k}].{p}", m) for p, m in _box_errors(b.lo, b.hi, dim, dp, "structure")]
+            box = _box_errors(b.lo, b.hi, dim, dp, "structure")
+            errs += [(f"structures[{k}].{p}", m) for p, m in box]
+            for d in range(dim if not box else 0):
+                layers = round((b.hi[d] - b.lo[d]) / dp)  # as particles.generate.lattice_counts
+                if layers < 2:
+                    errs.append((f"structures[{k}].hi", f"structure '{b.name}' is {layers} particle layer thick "
+                                 f"along axis {d} at dp = {dp:g}; Total Lagrangian SPH needs at least 2 (one layer "
+                                 f"makes its correction matrix singular): use particles.dp <= "
+                                 f"{(b.hi[d] - b.lo[d]) / 2:g}"))
             for c, r in enumerate(b.clamps):
                 errs += [(f"structures[{k}].clamps[{c}].{p}", m) for p, m in _box_errors(r.lo, r.hi, dim)]
             iv = b.initial_velocity

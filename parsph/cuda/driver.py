@@ -50,6 +50,7 @@ import math
 import numpy as np
 from numba import cuda
 
+from parsph.boundary import walls
 from parsph.cuda import kernels as K
 from parsph.cuda.cells import DeviceCells, REDUCE_STRIDE
 from parsph.fluid import divergence, wcsph
@@ -320,9 +321,10 @@ class DeviceStepper:
             v = self.vfl
         K.launch(K.k_eos, n, d["rho"], d["p"], d["ptype"], n, sim.c2, sim.rho0)
         no_slip = c.walls.slip == "no_slip"
+        clip = walls.CLIP_MODES[c.walls.pressure_clip]
         K.launch(K.k_walls, n, d["x"], v, d["rho"], d["p"], d["vw"], d["aw"], d["ptype"], start, nbr, n, h, a_d,
-                 self.gvec, sim.c2, sim.rho0, no_slip, self.tn, self.tm, self.tT, self.psd, self.vwsd)
-        plates = (d["aw"], self.tn, self.tm, self.tT, self.psd, self.vwsd)
+                 self.gvec, sim.c2, sim.rho0, no_slip, clip, self.tn, self.tm, self.tT, self.psd, self.vwsd)
+        plates = (d["aw"], self.tn, self.tm, self.tT, self.psd, self.vwsd, clip)
         visc = wcsph.VISCOSITY[fl.viscosity]
         mf = d["mf"]
         if fl.vem or fl.hpdc:

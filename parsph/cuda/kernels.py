@@ -170,18 +170,19 @@ def k_eos(rho, p, ptype, n, c2, rho0):
 
 
 @KERNEL_JIT
-def k_walls(x, v, rho, p, vw, a_wall, ptype, start, nbr, n, h, a_d, gvec, c2, rho0, no_slip, tn, tm, tT, psd, vwsd):
+def k_walls(x, v, rho, p, vw, a_wall, ptype, start, nbr, n, h, a_d, gvec, c2, rho0, no_slip, clip_mode, tn, tm, tT, psd,
+            vwsd):
     """as boundary.walls.extrapolate_walls"""
     i = cuda.grid(1)
     if i < n and (ptype[i] == WALL or ptype[i] == SOLID):
-        extrapolate_one(i, x, v, rho, p, vw, a_wall, start, nbr, h, a_d, gvec, c2, rho0, no_slip, tn, tm, tT, psd,
+        extrapolate_one(i, x, v, rho, p, vw, a_wall, start, nbr, h, a_d, gvec, c2, rho0, no_slip, clip_mode, tn, tm, tT, psd,
                         vwsd)
 
 
 @KERNEL_JIT
 def k_fluid_rates(x, v, vw, rho, p, m, ptype, start, nbr, n, h, a_d, gvec, c0, rho0,
                   diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
-    """as fluid.wcsph.fluid_rates (``plates``: the tuple (aw, tn, tm, tT, psd, vwsd) of device arrays)"""
+    """as fluid.wcsph.fluid_rates (``plates``: the tuple (aw, tn, tm, tT, psd, vwsd) of device arrays and the clip mode)"""
     i = cuda.grid(1)
     if i < n and ptype[i] == FLUID:
         fluid_rates_one(i, x, v, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,

@@ -109,6 +109,8 @@ class Bodies(NamedTuple):
     vem_acceleration: object
     hpdc_rate: object
     hpdc_acceleration: object
+    velocity_position_divergence: object
+    vem_hpdc_acceleration: object
 
 
 def build(jit, w_kernel, f_kernel):
@@ -118,10 +120,16 @@ def build(jit, w_kernel, f_kernel):
     need only F = (dW/dr)/r (``f_kernel``).
     """
 
+    # The passes are bound by the neighbour traversal, not by arithmetic (each costs about as much
+    # as the whole fluid-rates loop), so each pair of sums that the simulation needs together is
+    # one loop: velocity_position_divergence_one (div u, div r) and vem_hpdc_acceleration_one
+    # (a^VEM, a^HPDC), with flags for the parts wanted. The single-quantity bodies call them: one
+    # loop body per concern, and a sum has the same bits whichever caller made it.
     @jit
-    def velocity_divergence_one(i, x, v, rho, m, start, nbr, h, a_d, out):
-        """(div u)_i = -sum_j (u_ij . r_ij) F_ij V_j over all neighbours (products and order of
-        the continuity sum in wcsph, so -rho_i (div u)_i equals its rate bit for bit)."""
+    def velocity_position_divergence_one(i, x, v, rho, m, start, nbr, h, a_d, want_u, out):
+        """out_i = (div u)_i = -sum_j (u_ij . r_ij) F_ij V_j when want_u (the products and order of
+        the continuity sum in wcsph, so -rho_i (div u)_i equals its rate bit for bit); returns
+        (div r)_i = -sum_j |r_ij|^2 F_ij V_j. Both over all neighbours."""
         three = x.shape[1] == 3
         r2max = 4.0 * h * h
         xi0 = x[i, 0]
@@ -131,6 +139,7 @@ def build(jit, w_kernel, f_kernel):
         vi1 = v[i, 1]
         vi2 = v[i, 2] if three else 0.0
         s = 0.0
+        sr = 0.0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
             dx = xi0 - x[j, 0]
@@ -141,32 +150,26 @@ def build(jit, w_kernel, f_kernel):
                 continue
             fij = f_kernel(np.sqrt(r2), h, a_d)
             vj = m[j] / rho[j]
-            du0 = vi0 - v[j, 0]
-            du1 = vi1 - v[j, 1]
-            du2 = (vi2 - v[j, 2]) if three else 0.0
-            udr = du0 * dx + du1 * dy + du2 * dz
-            s += udr * fij * vj
-        out[i] = -s
+            if want_u:
+                du0 = vi0 - v[j, 0]
+                du1 = vi1 - v[j, 1]
+                du2 = (vi2 - v[j, 2]) if three else 0.0
+                udr = du0 * dx + du1 * dy + du2 * dz
+                s += udr * fij * vj
+            sr += r2 * fij * vj
+        if want_u:
+            out[i] = -s
+        return -sr
+
+    @jit
+    def velocity_divergence_one(i, x, v, rho, m, start, nbr, h, a_d, out):
+        """out_i = (div u)_i (velocity_position_divergence_one)."""
+        velocity_position_divergence_one(i, x, v, rho, m, start, nbr, h, a_d, True, out)
 
     @jit
     def position_divergence_one(i, x, rho, m, start, nbr, h, a_d):
-        """(div r)_i = -sum_j |r_ij|^2 F_ij V_j over all neighbours (returned)."""
-        three = x.shape[1] == 3
-        r2max = 4.0 * h * h
-        xi0 = x[i, 0]
-        xi1 = x[i, 1]
-        xi2 = x[i, 2] if three else 0.0
-        s = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            dx = xi0 - x[j, 0]
-            dy = xi1 - x[j, 1]
-            dz = (xi2 - x[j, 2]) if three else 0.0
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= r2max:
-                continue
-            s += r2 * f_kernel(np.sqrt(r2), h, a_d) * (m[j] / rho[j])
-        return -s
+        """(div r)_i (returned; velocity_position_divergence_one without the velocity)."""
+        return velocity_position_divergence_one(i, x, x, rho, m, start, nbr, h, a_d, False, rho)
 
     @jit
     def inner_from_surface_one(i, x, ptype, surface, start, nbr, h):
@@ -195,38 +198,6 @@ def build(jit, w_kernel, f_kernel):
         out[i] = -rho[i] * c * c * dt * div_prev[i]
 
     @jit
-    def vem_acceleration_one(i, x, rho, m, ptype, p_vem, inner, start, nbr, h, a_d, out):
-        """a_i^VEM = -(1/rho_i) sum_j F(p_i, p_j) F_ij r_ij V_j, boundary p_j = p_i (mirror)."""
-        three = x.shape[1] == 3
-        r2max = 4.0 * h * h
-        xi0 = x[i, 0]
-        xi1 = x[i, 1]
-        xi2 = x[i, 2] if three else 0.0
-        pi = p_vem[i]
-        sgn = -1.0 if (pi < 0.0 and inner[i] != 0) else 1.0  # F = p_j + sgn p_i
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            dx = xi0 - x[j, 0]
-            dy = xi1 - x[j, 1]
-            dz = (xi2 - x[j, 2]) if three else 0.0
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= r2max:
-                continue
-            pj = p_vem[j] if ptype[j] == FLUID else pi
-            coef = (pj + sgn * pi) * f_kernel(np.sqrt(r2), h, a_d) * (m[j] / rho[j])
-            ax += coef * dx
-            ay += coef * dy
-            az += coef * dz
-        ri = 1.0 / rho[i]
-        out[i, 0] = -ri * ax
-        out[i, 1] = -ri * ay
-        if three:
-            out[i, 2] = -ri * az
-
-    @jit
     def hpdc_rate_one(i, psi, div, p, rho, c_h, K_p, h, out):
         """d psi_i/dt = -c_h^2 (div u)_i - psi_i max(c_h, K_p sqrt(|p_i|/rho_i)) / h."""
         cp = K_p * np.sqrt(abs(p[i]) / rho[i])
@@ -234,17 +205,25 @@ def build(jit, w_kernel, f_kernel):
         out[i] = -c_h * c_h * div[i] - psi[i] * rate
 
     @jit
-    def hpdc_acceleration_one(i, x, rho, m, ptype, psi, start, nbr, h, a_d, out):
-        """a_i^HPDC = -sum_j m_j (psi_i + psi_j)/rho_j F_ij r_ij, psi_j = 0 on boundary j."""
+    def vem_hpdc_acceleration_one(i, x, rho, m, ptype, p_vem, inner, psi, start, nbr, h, a_d, want_vem, want_hpdc,
+                                  out_vem, out_hpdc):
+        """One loop for the wanted ones of
+            out_vem_i  = a_i^VEM  = -(1/rho_i) sum_j F(p_i, p_j) F_ij r_ij V_j, boundary p_j = p_i (mirror),
+            out_hpdc_i = a_i^HPDC = -sum_j m_j (psi_i + psi_j)/rho_j F_ij r_ij, psi_j = 0 on boundary j."""
         three = x.shape[1] == 3
         r2max = 4.0 * h * h
         xi0 = x[i, 0]
         xi1 = x[i, 1]
         xi2 = x[i, 2] if three else 0.0
-        psii = psi[i]
+        pi = p_vem[i] if want_vem else 0.0
+        sgn = -1.0 if (pi < 0.0 and inner[i] != 0) else 1.0  # F = p_j + sgn p_i
+        psii = psi[i] if want_hpdc else 0.0
         ax = 0.0
         ay = 0.0
         az = 0.0
+        bx = 0.0
+        by = 0.0
+        bz = 0.0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
             dx = xi0 - x[j, 0]
@@ -253,18 +232,46 @@ def build(jit, w_kernel, f_kernel):
             r2 = dx * dx + dy * dy + dz * dz
             if r2 >= r2max:
                 continue
-            s = psii + psi[j] if ptype[j] == FLUID else psii
-            coef = -m[j] * s / rho[j] * f_kernel(np.sqrt(r2), h, a_d)
-            ax += coef * dx
-            ay += coef * dy
-            az += coef * dz
-        out[i, 0] = ax
-        out[i, 1] = ay
-        if three:
-            out[i, 2] = az
+            fij = f_kernel(np.sqrt(r2), h, a_d)
+            fluid = ptype[j] == FLUID
+            if want_vem:
+                pj = p_vem[j] if fluid else pi
+                coef = (pj + sgn * pi) * fij * (m[j] / rho[j])
+                ax += coef * dx
+                ay += coef * dy
+                az += coef * dz
+            if want_hpdc:
+                s = psii + psi[j] if fluid else psii
+                coef = -m[j] * s / rho[j] * fij
+                bx += coef * dx
+                by += coef * dy
+                bz += coef * dz
+        if want_vem:
+            ri = 1.0 / rho[i]
+            out_vem[i, 0] = -ri * ax
+            out_vem[i, 1] = -ri * ay
+            if three:
+                out_vem[i, 2] = -ri * az
+        if want_hpdc:
+            out_hpdc[i, 0] = bx
+            out_hpdc[i, 1] = by
+            if three:
+                out_hpdc[i, 2] = bz
+
+    @jit
+    def vem_acceleration_one(i, x, rho, m, ptype, p_vem, inner, start, nbr, h, a_d, out):
+        """out_i = a_i^VEM (vem_hpdc_acceleration_one)."""
+        vem_hpdc_acceleration_one(i, x, rho, m, ptype, p_vem, inner, p_vem, start, nbr, h, a_d, True, False, out,
+                                  out)
+
+    @jit
+    def hpdc_acceleration_one(i, x, rho, m, ptype, psi, start, nbr, h, a_d, out):
+        """out_i = a_i^HPDC (vem_hpdc_acceleration_one)."""
+        vem_hpdc_acceleration_one(i, x, rho, m, ptype, psi, ptype, psi, start, nbr, h, a_d, False, True, out, out)
 
     return Bodies(velocity_divergence_one, position_divergence_one, inner_from_surface_one,
-                  vem_pressure_one, vem_acceleration_one, hpdc_rate_one, hpdc_acceleration_one)
+                  vem_pressure_one, vem_acceleration_one, hpdc_rate_one, hpdc_acceleration_one,
+                  velocity_position_divergence_one, vem_hpdc_acceleration_one)
 
 
 _b = build(CPU_JIT, smoothing.w, smoothing.f)
@@ -275,6 +282,8 @@ _vem_pressure_one = _b.vem_pressure
 _vem_acceleration_one = _b.vem_acceleration
 _hpdc_rate_one = _b.hpdc_rate
 _hpdc_acceleration_one = _b.hpdc_acceleration
+_velocity_position_divergence_one = _b.velocity_position_divergence
+_vem_hpdc_acceleration_one = _b.vem_hpdc_acceleration
 
 
 # ------------------------------------------------------------------------------- drivers
@@ -371,6 +380,28 @@ def hpdc_acceleration(x, rho, m, ptype, psi, start, nbr, n, h, a_d, out):
     for i in numba.prange(n):
         if ptype[i] == FLUID:
             _hpdc_acceleration_one(i, x, rho, m, ptype, psi, start, nbr, h, a_d, out)
+
+
+@PARALLEL_JIT
+def divergence_and_surface(x, v, rho, m, ptype, start, nbr, n, h, a_d, threshold, out_div, out_surface):
+    """velocity_divergence and free_surface (pass 1 of the inner set) in one neighbour loop:
+    the same values, bit for bit."""
+    for i in numba.prange(n):
+        s = 0
+        if ptype[i] == FLUID:
+            if _velocity_position_divergence_one(i, x, v, rho, m, start, nbr, h, a_d, True, out_div) < threshold:
+                s = 1
+        out_surface[i] = s
+
+
+@PARALLEL_JIT
+def vem_hpdc_acceleration(x, rho, m, ptype, p_vem, inner, psi, start, nbr, n, h, a_d, out_vem, out_hpdc):
+    """vem_acceleration and hpdc_acceleration in one neighbour loop (the same values, bit for
+    bit); both written, not added, for owned fluid particles."""
+    for i in numba.prange(n):
+        if ptype[i] == FLUID:
+            _vem_hpdc_acceleration_one(i, x, rho, m, ptype, p_vem, inner, psi, start, nbr, h, a_d, True, True,
+                                       out_vem, out_hpdc)
 
 
 @PARALLEL_JIT

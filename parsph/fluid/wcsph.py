@@ -40,8 +40,8 @@ extrapolated pressure psd_j,sd and ghost velocity vwsd_j,sd, rho = rho0 + p/c_f^
 with n_c = ceil(2h/T) - 1 copies of itself displaced away from i by c T n_j (c = 1..n_c, T the
 plate thickness), which complete the boundary the kernel support needs behind a plate of only
 T/dp layers (the fluid on the far side is culled from the lists, parsph.fsi.thin). A copy
-carries p_c = p_sd + rho_sd (g - a_j) . (x_c - x_j), the Adami hydrostatic extrapolation to its
-position, and enters continuity, pressure and viscous terms like any boundary particle; the
+carries p_c = max(p_sd + rho_sd (g - a_j) . (x_c - x_j), p_min_j), the Adami hydrostatic
+extrapolation to its position with j's wall pressure clip (parsph.boundary.walls), and enters continuity, pressure and viscous terms like any boundary particle; the
 coupling gives the structure particle the opposite of all of them. Copies are not used by the
 divergence kernels (fluid.divergence): near a plate their boundary sums are incomplete.
 
@@ -62,6 +62,10 @@ VISCOSITY = {"none": 0, "laminar": 1, "artificial": 2}
 
 
 def build(jit, f_kernel):
+    from parsph.boundary.walls import build_pressure_floor  # the clip rule the walls use
+
+    pressure_floor = build_pressure_floor(jit)
+
     @jit
     def boundary_pair(dx, dy, dz, r2, fij, du0, du1, du2, udr, rhoi, rhoj, pi, pj, mj, h, c0, eta2,
                       viscosity, nu, alpha_av, no_slip):
@@ -94,14 +98,14 @@ def build(jit, f_kernel):
         return 1 if dn >= 0.0 else 0
 
     @jit
-    def thin_copy(c, sg, tj, n0, n1, n2, dx, dy, dz, pj, rhoj, b0, b1, b2, rho0, c2):
+    def thin_copy(c, sg, tj, n0, n1, n2, dx, dy, dz, pj, rhoj, b0, b1, b2, rho0, c2, p_min):
         """Copy c of thin-plate particle j, displaced by -sg c T n_j (away from fluid particle i on
         side sg): the pair vector x_i - x_c, its square, and the copy's extrapolated p and rho."""
         off = sg * c * tj
         ddx = dx + off * n0
         ddy = dy + off * n1
         ddz = dz + off * n2
-        pc = pj - rhoj * off * (b0 * n0 + b1 * n1 + b2 * n2)
+        pc = max(pj - rhoj * off * (b0 * n0 + b1 * n1 + b2 * n2), p_min)
         return ddx, ddy, ddz, ddx * ddx + ddy * ddy + ddz * ddz, pc, rho0 + pc / c2
 
     @jit
@@ -111,7 +115,7 @@ def build(jit, f_kernel):
         and ghost velocity of i's side, and its copies. Returns i's acceleration from them and their
         continuity term sum_c (u_ij . r_ic) F_ic V_c; the FSI coupling (parsph.fsi.coupling) gives
         j the opposite of the acceleration, from this same function."""
-        aw, tn, tm, tT, psd, vwsd = plates
+        aw, tn, tm, tT, psd, vwsd, clip_mode = plates
         r2max = 4.0 * h * h
         sd = thin_side(xi0, xi1, xi2, j, tm, tn, three)
         sg = 1.0 if sd == 1 else -1.0
@@ -130,6 +134,7 @@ def build(jit, f_kernel):
         b1 = gvec[1] - aw[j, 1]
         b2 = (gvec[2] - aw[j, 2]) if three else 0.0
         tj = tT[j]
+        p_min = pressure_floor(clip_mode, aw, j, three)
         nc = int(np.ceil(2.0 * h / tj - 1e-9)) - 1
         ax = 0.0
         ay = 0.0
@@ -137,7 +142,7 @@ def build(jit, f_kernel):
         dri = 0.0
         for c in range(nc + 1):
             ddx, ddy, ddz, rr2, pc, rc = thin_copy(c, sg, tj, n0, n1, n2, dx, dy, dz, pj, rj, b0, b1, b2, rho0,
-                                                   c0 * c0)
+                                                   c0 * c0, p_min)
             if rr2 >= r2max:
                 break  # copies only move away from i
             fc = f_kernel(np.sqrt(rr2), h, a_d)
@@ -251,15 +256,17 @@ _boundary_pair, _thin_boundary, _fluid_rates_one = build(CPU_JIT, smoothing.f)
 def fluid_rates(x, v, vw, rho, p, m, ptype, start, nbr, n, h, a_d, gvec, c0, rho0,
                 diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
     """a_i and drho_i/dt of every owned fluid particle (module docstring). ``plates``: the tuple
-    (aw, tn, tm, tT, psd, vwsd) of the thin-plate data (``no_thin_plates`` when there are none)."""
+    (aw, tn, tm, tT, psd, vwsd, clip_mode) of the thin-plate data and the wall pressure clip mode
+    (boundary.walls.CLIP_MODES; ``no_thin_plates`` when there are none)."""
     for i in numba.prange(n):
         if ptype[i] == FLUID:
             _fluid_rates_one(i, x, v, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
                              diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates)
 
 
-def no_thin_plates(n: int, dim: int) -> tuple:
-    """(aw, tn, tm, tT, psd, vwsd) for a particle set without thin plates: the ``plates`` argument
-    of ``fluid_rates`` and ``fsi.coupling.structure_force`` for callers outside Simulation."""
+def no_thin_plates(n: int, dim: int, clip_mode: int = 1) -> tuple:
+    """(aw, tn, tm, tT, psd, vwsd, clip_mode) for a particle set without thin plates: the
+    ``plates`` argument of ``fluid_rates`` and ``fsi.coupling.structure_force`` for callers outside
+    Simulation (the mode only acts on thin-plate copies, so it does not matter here)."""
     return (np.zeros((n, dim)), np.zeros((n, dim)), np.zeros((n, dim)), np.zeros(n), np.zeros((n, 2)),
-            np.zeros((n, 2, dim)))
+            np.zeros((n, 2, dim)), int(clip_mode))

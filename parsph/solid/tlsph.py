@@ -468,10 +468,15 @@ def reference_neighbours(X, h: float):
     np.cumsum(np.bincount(key, minlength=cstart.size - 1), out=cstart[1:])
     r2 = (2.0 * h) ** 2
     dummy = np.empty(0, dtype=np.int32)
-    _grid_pairs(X, cell, order, cstart, ncell, r2, start, dummy, False)
+    # three cell columns whatever dim: Numba may evaluate the 3D-only reads out of their branch
+    cell3 = np.zeros((n, 3), dtype=np.int64)
+    cell3[:, :dim] = cell
+    ncell3 = np.ones(3, dtype=np.int64)
+    ncell3[:dim] = ncell
+    _grid_pairs(X, cell3, order, cstart, ncell3, r2, start, dummy, False)
     np.cumsum(start, out=start)
     nbr = np.empty(start[-1], dtype=np.int32)
-    _grid_pairs(X, cell, order, cstart, ncell, r2, start, nbr, True)
+    _grid_pairs(X, cell3, order, cstart, ncell3, r2, start, nbr, True)
     return start, nbr
 
 

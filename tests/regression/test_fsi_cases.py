@@ -2,7 +2,7 @@
 case 4's fluid load on the plate, and case 3's coupling staying stable with a light thin plate
 (the multi-rate added-mass limit, fsi.added_mass_limit) without fluid entering the plate. Case 5's
 CI tier (the gate and the collapse, before any contact) is exercised by the FSI smoke and moving
-wall tests; its impact needs the full tier (see the case file)."""
+wall tests and by the gate test below; its impact needs the full tier (see the case file)."""
 import csv
 
 import numpy as np
@@ -15,6 +15,7 @@ from conftest import CASES, run_parsph
 ROLLING_COARSE = ["--set", "particles.dp=0.004", "--set", "time.end=0.1",
                   "--set", "structures[0].lo=[0.3005, -0.02]", "--set", "structures[0].hi=[0.3085, 0.115]",
                   "--set", "structures[0].material.E=7.5e5", "--set", "structures[0].material.rho0=550.0",
+                  "--set", "fluid_blocks[0].hi=[0.3005, 0.115]", "--set", "fluid_blocks[1].lo=[0.3085, 0.0]",
                   "--set", "output.diagnostics_every=40"]
 
 
@@ -40,8 +41,9 @@ def test_hydrostatic_plate_coarse_fluid_load(tmp_path):
 
 def test_rolling_tank_coarse_stays_stable(tmp_path):
     """Case 3, coarse, 0.1 s of roll: with the added-mass limit the coupling force on the plate
-    stays small (|F_x| < 20 N/m; measured below 1 N/m after start-up), no fluid enters the plate
-    (min distance > 0.5 dp; measured 0.78 dp) and the fluid mass is conserved exactly."""
+    stays small (|F_x| < 20 N/m; measured 3.2 N/m at most), no fluid enters the plate (min
+    distance > 0.5 dp; measured 0.79 dp) and the fluid mass is conserved exactly. The oil is two
+    blocks ending at the plate's faces, as in the case file."""
     out = tmp_path / "run"
     assert run_parsph(CASES / "rolling_tank_plate_2d.yaml", "--out", out, "--quiet", *ROLLING_COARSE) == 0
     d = diag(out)
@@ -60,3 +62,42 @@ def test_rolling_tank_coarse_rings_up_without_the_added_mass_limit(tmp_path):
                       "--set", "fsi.added_mass_limit=0") in (0, 3)
     d = diag(out)
     assert np.abs(d["fsi_force_x"]).max() > 100.0 or d["min_fs_distance"].min() < 0.25 * 0.004
+
+
+# case 5's gate phase at dp = 0.004 without the plate (a one-layer plate is refused at this dp)
+GATE_COARSE = ["--set", "particles.dp=0.004", "--set", "structures=[]", "--set", "output.probes=[]",
+               "--set", "report.criteria=[]", "--set", "time.end=0.06", "--set", "output.snapshot_every=0.01"]
+
+
+def fluid_in_gate(out):
+    """[(t, number of fluid particles inside the lifting gate's box)] over the snapshots."""
+    from conftest import read_set
+
+    lift = lambda t: -285.115 * t ** 3 + 72.305 * t ** 2 + 0.1463 * t  # noqa: E731 (the case's law)
+    res = []
+    for f in sorted((out / "snapshots").glob("snapshot_*.h5")):
+        attrs, clock, fl = read_set(f)
+        t = float(attrs["time"])
+        x = fl["x"]
+        inside = (x[:, 0] > 0.2) & (x[:, 0] < 0.208) & (x[:, 1] > lift(t)) & (x[:, 1] < 0.45 + lift(t))
+        res.append((t, int(inside.sum())))
+    return res
+
+
+@pytest.mark.parametrize("clip", ["accelerating", "none"])
+def test_dam_break_gate_keeps_the_fluid_out(tmp_path, clip):
+    """Case 5's gate lifts at up to 15 g. Adami's extrapolation then gives the gate particles above
+    the water's top corner a negative pressure (the (g - a_w) term), which pulls that corner into
+    the gate; it rides up inside and leaves the domain at 0.21 s (at dp = 0.002 it stopped case 5
+    at 0.17 s). With walls.pressure_clip = accelerating (the default) no fluid particle is inside the gate box
+    at any output up to 0.06 s; without it some are (measured: 1 at 0.02 s, 2 at 0.03-0.05 s,
+    5 at 0.06 s), which shows the test can see the failure."""
+    out = tmp_path / "run"
+    assert run_parsph(CASES / "dam_break_elastic_plate_2d.yaml", "--out", out, "--quiet", *GATE_COARSE,
+                      "--set", f"walls.pressure_clip={clip}") == 0
+    counts = fluid_in_gate(out)
+    assert len(counts) >= 6
+    if clip == "accelerating":
+        assert all(c == 0 for _, c in counts), counts
+    else:
+        assert max(c for _, c in counts) >= 2, counts

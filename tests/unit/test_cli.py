@@ -56,6 +56,21 @@ time: {end: 0.1}
     assert "not inside any tank" in r.stderr
 
 
+def test_one_layer_structure_and_probe_without_its_set_are_input_errors(tmp_path):
+    """Case 5 at dp = 0.004 makes its 4 mm plate one particle thick: refused at check time with
+    the largest dp that works (it crashed in the neighbour search before); a probe on a set the
+    case does not have is an input error too, not a traceback."""
+    case = CASES / "dam_break_elastic_plate_2d.yaml"
+    r = cli("check", case, "--set", "particles.dp=0.004")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "1 particle layer thick along axis 0" in r.stderr and "particles.dp <= 0.002" in r.stderr
+    assert cli("check", case, "--set", "particles.dp=0.002").returncode == 0
+    r = cli("run", case, "--out", tmp_path / "run", "--set", "particles.dp=0.004", "--set", "structures=[]",
+            "--set", "time.end=0.001")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "output.probes 'tip': the case has no solid particles" in r.stderr
+
+
 def test_bad_override_and_missing_file(tmp_path):
     r = cli("check", CASES / "smoke_2d.yaml", "--set", "time.ende=1")
     assert r.returncode == 2 and "did you mean 'end'" in r.stderr

@@ -142,7 +142,7 @@ def kernel_checks(yaml_path, sets) -> dict:
 
     def plates_dev(aw_d):
         p = zeros_plates
-        return (aw_d,) + tuple(up(a) for a in p[1:])
+        return (aw_d,) + tuple(up(a) for a in p[1:6]) + (p[6],)
 
     # EOS (on a fresh density)
     p_c = s.p.copy()
@@ -156,12 +156,12 @@ def kernel_checks(yaml_path, sets) -> dict:
     rho_c, pw_c, vw_c = s.rho.copy(), s.p.copy(), s.vw.copy()
     pl = plates_cpu()
     walls.extrapolate_walls(s.x, s.v, rho_c, pw_c, vw_c, s.aw, s.ptype, nl.start, nl.nbr, n, h, a_d, gvec, sim.c2,
-                            rho0, no_slip, *pl[1:])
+                            rho0, no_slip, pl[6], *pl[1:6])
     rho_d, pw_d, vw_d = up(s.rho.copy()), up(s.p.copy()), up(s.vw.copy())
     aw_d = up(s.aw)
     pd = plates_dev(aw_d)
     K.launch(K.k_walls, n, up(s.x), up(s.v), rho_d, pw_d, vw_d, aw_d, up(s.ptype), start, nbr, n, h, a_d, up(gvec),
-             sim.c2, rho0, no_slip, *pd[1:])
+             sim.c2, rho0, no_slip, pd[6], *pd[1:6])
     out["walls"] = max(_rel(rho_d.copy_to_host(), rho_c), _rel(pw_d.copy_to_host(), pw_c),
                        _rel(vw_d.copy_to_host(), vw_c))
     s.rho[:], s.p[:], s.vw[:] = rho_c, pw_c, vw_c

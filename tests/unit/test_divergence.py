@@ -341,6 +341,40 @@ def test_vem_and_hpdc_accelerations_against_brute_force(dim):
     assert np.isnan(a[~f]).all() and np.isnan(ah[~f]).all()
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_fused_passes_are_bitwise_the_separate_ones(dim):
+    """The one-loop drivers the simulation uses (div u with the surface flags; the VEM and HPDC
+    accelerations together) give exactly the separate kernels' values, which the tests above
+    check against formulas and brute force."""
+    s = Set((10, 8) if dim == 2 else (6, 5, 5), wall_layers=3, jitter=0.15, seed=dim + 7)
+    s.ptype[s.n - 7:] = SOLID
+    s.fluid = s.ptype == FLUID
+    s.start, s.nbr = neighbours(s.x, s.ptype, s.h)
+    rng = np.random.default_rng(11)
+    s.rho[:] *= 1 + rng.normal(0, 0.02, s.n)
+    s.v[:] = rng.normal(0, 0.3, s.v.shape)
+    thr = dv.DIV_R_THRESHOLD[dim]
+    div_a, surf_a = np.full(s.n, np.nan), np.full(s.n, -1, np.int8)
+    dv.velocity_divergence(s.x, s.v, s.rho, s.m, s.ptype, s.start, s.nbr, s.n, s.h, s.a_d, div_a)
+    dv.free_surface(s.x, s.rho, s.m, s.ptype, s.start, s.nbr, s.n, s.h, s.a_d, thr, surf_a)
+    div_b, surf_b = np.full(s.n, np.nan), np.full(s.n, -1, np.int8)
+    dv.divergence_and_surface(s.x, s.v, s.rho, s.m, s.ptype, s.start, s.nbr, s.n, s.h, s.a_d, thr, div_b, surf_b)
+    assert surf_a.any() and not surf_a.all()
+    np.testing.assert_array_equal(div_a, div_b)
+    np.testing.assert_array_equal(surf_a, surf_b)
+    p_vem = rng.normal(0, 50.0, s.n)
+    inner = rng.integers(0, 2, s.n).astype(np.int8)
+    psi = rng.normal(0, 3.0, s.n)
+    a_v, a_h = np.full((s.n, dim), np.nan), np.full((s.n, dim), np.nan)
+    dv.vem_acceleration(s.x, s.rho, s.m, s.ptype, p_vem, inner, s.start, s.nbr, s.n, s.h, s.a_d, a_v)
+    dv.hpdc_acceleration(s.x, s.rho, s.m, s.ptype, psi, s.start, s.nbr, s.n, s.h, s.a_d, a_h)
+    b_v, b_h = np.full((s.n, dim), np.nan), np.full((s.n, dim), np.nan)
+    dv.vem_hpdc_acceleration(s.x, s.rho, s.m, s.ptype, p_vem, inner, psi, s.start, s.nbr, s.n, s.h, s.a_d, b_v, b_h)
+    assert np.abs(a_v[s.fluid]).max() > 0 and np.abs(a_h[s.fluid]).max() > 0
+    np.testing.assert_array_equal(a_v, b_v)
+    np.testing.assert_array_equal(a_h, b_h)
+
+
 # ------------------------------------------------------------------ HPDC
 def test_hpdc_rate_and_time_step():
     rng = np.random.default_rng(2)
