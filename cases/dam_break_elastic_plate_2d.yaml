@@ -13,14 +13,15 @@
 #   it out of the domain (health-check stop at t = 0.17 s). walls.pressure_clip = accelerating
 #   (the default) clips the pressure of accelerating walls at 0; tests/regression/test_fsi_cases.py
 #   checks the gate stays empty.
-# Measured at dp = 0.002 with the clip on every wall and structure (pressure_clip = all; the
-#   default clips the gate only), 1 thread, 2026-12-14: first contact 0.2053 s (criterion
-#   0.12-0.25 s); tip displacement positive, +0.066 m at 0.31 s (still rising; the run stopped
-#   there); without VEM + HPDC: contact 0.2426 s, tip +0.040 m at 0.30 s. div_rms with VEM + HPDC
-#   against without: 0.156 vs 0.304 1/s over the 0.1 s before contact (1.95x), 0.342 vs 1.345 over
-#   the 30 ms after it (3.9x): the 5x criterion FAILS. p_noise_rms 25 vs 50 Pa and 56 vs 137 Pa.
-#   At first impact a few fluid particles get inside the two-layer plate (min fluid-structure
-#   distance 0.03 dp; not a criterion of this case, but of case 3). dp = 0.001 not run.
+# Measured at dp = 0.002, 0.3 s, 1 thread, 2026-12-14 (30 min; impact sub-cycled at the
+#   added-mass limit): first contact t = 0.2414 s (criterion 0.12-0.25 s); tip displacement
+#   positive during the impact, +0.0386 m at 0.29 s. VEM + HPDC against plain delta-SPH, both with
+#   the clip on every wall and structure (pressure_clip = all): contact 0.2053 vs 0.2426 s; div_rms
+#   0.156 vs 0.304 1/s over the 0.1 s before contact (1.95x), 0.342 vs 1.345 over the 30 ms after
+#   it (3.9x), 0.70 vs 0.88 over the next 27 ms: the 5x criterion FAILS; p_noise_rms 25 vs 50,
+#   56 vs 137, 102 vs 81 Pa. At first impact fluid particles get inside the two-layer plate
+#   (min fluid-structure distance 0.005-0.03 dp): not a criterion of this case, but of case 3.
+#   dp = 0.001 (the refinement criterion) not run.
 # Tiers: CI   --set time.end=0.05 (gate and start of the collapse)
 #        full (this file, dp = 0.002, 1 s) and --set particles.dp=0.001 (the original study's
 #        resolution; hours: use jobs/)

@@ -63,6 +63,22 @@ def test_restart_auto_without_checkpoint_starts_fresh_and_stop_file(tmp_path, sm
     assert not (out / "STOP").exists()
 
 
+def test_non_finite_positions_stop_before_the_neighbour_search(tmp_path, smoke_case):
+    """A NaN position gives a garbage cell key, and the cell sort then writes out of bounds (a
+    segfault, seen with a one-layer plate). The rebuild checks the positions first and raises the
+    health check's message, which the run loop turns into exit 3 like any health failure."""
+    from parsph.config.load import load_case
+    from parsph.config.schema import Case
+    from parsph.simulation import HealthError, Simulation
+
+    sim = Simulation(load_case(smoke_case, Case, []), str(tmp_path / "run"))
+    k = int(np.flatnonzero(sim.store.ptype[: sim.store.n_owned] == 0)[5])  # a fluid particle
+    gid = int(sim.store.gid[k])
+    sim.store.x[k, 1] = np.nan
+    with pytest.raises(HealthError, match=rf"non-finite x; first: set 'fluid', gid {gid},"):
+        sim.build_neighbours()
+
+
 def test_health_check_stops_an_unstable_run(tmp_path, smoke_case, capsys):
     out = tmp_path / "bad"
     rc = run_parsph(smoke_case, "--out", out, "--quiet", "--set", "time.dt_fixed=0.004")
