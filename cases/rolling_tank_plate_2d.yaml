@@ -10,6 +10,10 @@
 #   not documented in the source; it changes the phase, not the frequency criterion.
 # Thin plate: at dp = 0.002 the plate is two particles thick, thinner than the kernel support
 #   (4 dp): the thin-plate treatment is on automatically (parsph.fsi.thin; the run log says so).
+# Measured (dp = 0.002, --set time.end=0.25, 1 thread, 10 min, 2026-12-14): min fluid-structure
+#   distance 0.607 dp (at 0.195 s; criterion 0.5 dp; 0.41 dp with one oil block, see below), fluid
+#   mass exact, |F_x| on the plate <= 21.7 N/m, tip x -1.37 mm at 0.25 s. The 5 s run (frequency
+#   criterion) and the dp = 0.001 refinement were not run here (hours).
 # Tiers: CI   --set time.end=0.1 (start-up only, runs here in minutes)
 #        full (this file, 5 s) and --set particles.dp=0.001 (refinement): hours here, use jobs/
 case:
