@@ -6,8 +6,9 @@
 #   The plane-strain continuum the SPH plate converges to has T = 0.2551-0.2552 s (+0.41-0.45 %,
 #   shear and rotary inertia at H/L = 0.1; cases/reference/cantilever_plane_strain_fe.py). The
 #   SPH periods measured here, +3.15 % at H/dp = 10 and +1.67 % at H/dp = 20, are therefore
-#   +2.7 % and +1.2 % of discretisation error: first order in dp, as if the clamp sat 1.2-1.4 dp
-#   inside the base (T ~ L^2).
+#   +2.7 % and +1.2 % of discretisation error, first order in dp. With F1st (--set
+#   structures[0].gradient=f1st, DHGC + RS kept) the period is 0.2805 s (+10.4 %) at H/dp = 10:
+#   the gradient's accuracy across the thickness dominates the error.
 # Tiers: CI   (this file, H/dp = 10, ~1.5 min here)
 #        full --set particles.dp=0.001 (H/dp = 20), --set particles.dp=0.0005 (H/dp = 40, long)
 #        variant --set structures[0].initial_velocity.vf=0.05 (large amplitude)
