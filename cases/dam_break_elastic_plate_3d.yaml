@@ -26,7 +26,9 @@
 #          fluid particle carried up by the accelerating gate left the domain at 8.9 m/s (the 2D
 #          case's gate problem, see its header). With the clip on every wall and structure
 #          (walls.pressure_clip = all), to 0.25 s (22 min, 1 thread, shared cores): no stop; first
-#          contact (0.1 N) t = 0.1647 s; tip displacement positive, +0.0318 m at 0.245 s
+#          contact (0.1 N) t = 0.1647 s; tip displacement positive, +0.0318 m at 0.245 s. With the
+#          default clip (accelerating walls only), to 0.4 s (68 min, 1 thread): exit 0, first
+#          contact t = 0.1720 s, tip positive, +0.090 m (both criteria pass)
 #   coarse (2 ranks here, first impact; see benchmarks/README.md for its wall time):
 #          dp = 0.01 cannot hold a 4 mm plate, so this tier uses a plate two particles (0.02 m)
 #          thick with the same right face, the same bending stiffness per width E h^3/12 and the

@@ -173,11 +173,12 @@ def dam_ci(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured at dp = 0.02 (CI tier): first contact at t = 0.1194 s, 0.6 ms before "
-                   "the 0.12 s bar; tip displacement positive (peak +0.0105 m at 0.174 s); then the health check "
-                   "stops the run at t = 0.179 s: a fluid particle near the removed gate (x = 0.27 m) leaves the "
-                   "domain upwards at 8.9 m/s (exit 3); the same at dp = 0.0125 (t = 0.163 s, x = 0.235 m, 9.8 m/s)")
 def test_dam_break_3d_ci_tier_first_impact(dam_ci):
+    """The case's criteria through the first impact at the CI tier (0.4 s; 66 min here on 1
+    thread). Before the wall pressure clip (walls.pressure_clip) the run stopped at t = 0.179 s: a
+    fluid particle carried up by the accelerating gate left the domain. Measured with the clip
+    (2026-12-14): first contact t = 0.1720 s (window 0.12-0.25 s), tip displacement positive,
+    +0.090 m (the coarse tier's equivalent plate, E = 12 kPa, bends far)."""
     rc, out = dam_ci
     assert rc == 0, f"exit code {rc}"
     for name, c in criteria(out).items():
