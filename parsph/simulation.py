@@ -507,12 +507,11 @@ class Simulation:
         fl = c.fluid
         plates = (s.aw, s.tn, s.tm, s.tT, s.psd, s.vwsd, clip)
         if fl.vem:
-            # div u and the inner set's pass 1 (div r) in one loop, then pass 2 (divergence.inner_set)
-            thr = fl.surface_threshold if fl.surface_threshold is not None else divergence.DIV_R_THRESHOLD[self.dim]
-            divergence.divergence_and_surface(s.x, v, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d,
-                                              float(thr), self._div, s.surface)
-            self.halo.refresh(s, ("surface",), FLUID)
-            divergence.inner_from_surface(s.x, s.ptype, s.surface, start, nbr, n, self.h, s.inner)
+            # the inner set, with div u computed in its first pass (one neighbour loop)
+            divergence.inner_set(s.x, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d, self.dim, s.inner,
+                                 threshold=fl.surface_threshold, surface=s.surface,
+                                 exchange=lambda _: self.halo.refresh(s, ("surface",), FLUID),
+                                 v=v, out_div=self._div)
             if self.bodies:  # the coupling kernel reads the flags of fluid neighbours, ghosts included
                 self.halo.refresh(s, ("inner",), FLUID)
         elif fl.hpdc:

@@ -327,21 +327,25 @@ def inner_from_surface(x, ptype, surface, start, nbr, n, h, out_inner):
 
 
 def inner_set(x, rho, m, ptype, start, nbr, n, h, a_d, dim, out_inner, threshold=None, exchange=None,
-              surface=None):
+              surface=None, v=None, out_div=None):
     """Omega_IN as int8 flags of the owned particles (1 = inner fluid), both passes.
 
     ``threshold`` defaults to ``DIV_R_THRESHOLD[dim]``. When there are ghosts (len(x) > n) their
     surface flags are needed between the passes: ``exchange(surface)`` must fill
     ``surface[n:]`` (a halo refresh of the flags); without it a ValueError is raised rather than
     reading unset flags. ``surface`` (int8, len(x)) may be given to receive the pass-1 flags.
-    Returns ``surface``.
+    With ``v`` and ``out_div`` pass 1 also writes (div u) into ``out_div`` (one loop,
+    ``divergence_and_surface``). Returns ``surface``.
     """
     if threshold is None:
         threshold = DIV_R_THRESHOLD[int(dim)]
     ntot = x.shape[0]
     if surface is None:
         surface = np.zeros(ntot, dtype=np.int8)
-    free_surface(x, rho, m, ptype, start, nbr, n, h, a_d, float(threshold), surface)
+    if out_div is not None:
+        divergence_and_surface(x, v, rho, m, ptype, start, nbr, n, h, a_d, float(threshold), out_div, surface)
+    else:
+        free_surface(x, rho, m, ptype, start, nbr, n, h, a_d, float(threshold), surface)
     if ntot > n:
         if exchange is None:
             raise ValueError(f"inner_set: {ntot - n} ghost particles need their surface flags: pass exchange=")
