@@ -505,7 +505,7 @@ class Simulation:
             self.halo.refresh(s, ("p", "rho", "vw", "psd", "vwsd") if self.thin else ("p", "rho", "vw"), SOLID)
         visc = wcsph.VISCOSITY[c.fluid.viscosity]
         fl = c.fluid
-        plates = (s.aw, s.tn, s.tm, s.tT, s.psd, s.vwsd, clip)
+        plates = self.plates()
         if fl.vem:
             # the inner set, with div u computed in its first pass (one neighbour loop)
             divergence.inner_set(s.x, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d, self.dim, s.inner,
@@ -592,6 +592,12 @@ class Simulation:
         last fluid evaluation): only then does the added-mass limit apply."""
         rows = self.solid_rows[self.solid_rows < self.store.n_owned]
         return self.comm.any(bool(np.any(self.store.afsi[rows] != 0.0)))
+
+    def plates(self) -> tuple:
+        """The ``plates`` argument of the fluid and coupling kernels (fluid.wcsph.fluid_rates):
+        the thin-plate arrays of the store and the walls' pressure clip and suction modes."""
+        s, w = self.store, self.case.walls
+        return (s.aw, s.tn, s.tm, s.tT, s.psd, s.vwsd, walls.CLIP_MODES[w.pressure_clip], walls.SUCTION[w.suction])
 
     def _clip_dt(self, dt: float) -> float:
         c = self.case

@@ -44,6 +44,8 @@ from parsph.sph import smoothing
 
 CLIP_MODES = {"none": 0, "accelerating": 1, "all": 2}
 """walls.pressure_clip -> the integer mode the kernels take."""
+SUCTION = {"none": 0, "allow": 1, "structures": 2}
+"""walls.suction -> the integer mode of the fluid-boundary pressure term (fluid.wcsph)."""
 
 
 def build_pressure_floor(jit):

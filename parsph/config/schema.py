@@ -143,6 +143,11 @@ class Walls:
         "the wall particle's prescribed acceleration is non-zero (a lifted gate, a rolling tank; Adami's (g - a_w) "
         "term pulls the fluid into a wall accelerating along itself); all: every wall and structure particle; "
         "none: Adami's form everywhere")
+    suction: Literal["structures", "none", "allow"] = param(
+        "structures", help="pressure term of fluid-boundary pairs: structures: max(p_f + p_w, 0) at structure "
+        "particles, which push but never pull on the fluid (tensile pressures, mostly the tensile instability, "
+        "pulled fluid into thin plates at impacts), Adami's p_f + p_w at walls; none: max(p_f + p_w, 0) at walls "
+        "too; allow: Adami's p_f + p_w everywhere")
     tanks: tuple[Tank, ...] = param((), help="tanks: wall layers around an inner box")
     boxes: tuple[WallBox, ...] = param((), help="boxes filled with wall particles")
     motions: tuple[WallMotion, ...] = param((), help="prescribed rigid motions of tanks or wall boxes")

@@ -330,9 +330,10 @@ def inner_set(x, rho, m, ptype, start, nbr, n, h, a_d, dim, out_inner, threshold
               surface=None, v=None, out_div=None):
     """Omega_IN as int8 flags of the owned particles (1 = inner fluid), both passes.
 
-    ``threshold`` defaults to ``DIV_R_THRESHOLD[dim]``. When there are ghosts (len(x) > n) their
-    surface flags are needed between the passes: ``exchange(surface)`` must fill
-    ``surface[n:]`` (a halo refresh of the flags); without it a ValueError is raised rather than
+    ``threshold`` defaults to ``DIV_R_THRESHOLD[dim]``. The ghosts' surface flags are needed
+    between the passes: ``exchange(surface)``, when given, is called on every rank, with or
+    without ghosts (it may be collective), and must fill ``surface[n:]`` (a halo refresh of the
+    flags); with ghosts (len(x) > n) and no ``exchange`` a ValueError is raised rather than
     reading unset flags. ``surface`` (int8, len(x)) may be given to receive the pass-1 flags.
     With ``v`` and ``out_div`` pass 1 also writes (div u) into ``out_div`` (one loop,
     ``divergence_and_surface``). Returns ``surface``.
@@ -346,10 +347,12 @@ def inner_set(x, rho, m, ptype, start, nbr, n, h, a_d, dim, out_inner, threshold
         divergence_and_surface(x, v, rho, m, ptype, start, nbr, n, h, a_d, float(threshold), out_div, surface)
     else:
         free_surface(x, rho, m, ptype, start, nbr, n, h, a_d, float(threshold), surface)
-    if ntot > n:
-        if exchange is None:
-            raise ValueError(f"inner_set: {ntot - n} ghost particles need their surface flags: pass exchange=")
+    if exchange is not None:
+        # always, not only when this rank has ghosts: in a parallel run the refresh is collective,
+        # and a rank without ghosts that skipped it would leave its neighbours waiting
         exchange(surface)
+    elif ntot > n:
+        raise ValueError(f"inner_set: {ntot - n} ghost particles need their surface flags: pass exchange=")
     inner_from_surface(x, ptype, surface, start, nbr, n, h, out_inner)
     return surface
 

@@ -45,6 +45,26 @@ extrapolation to its position with j's wall pressure clip (parsph.boundary.walls
 coupling gives the structure particle the opposite of all of them. Copies are not used by the
 divergence kernels (fluid.divergence): near a plate their boundary sums are incomplete.
 
+Suction at boundary pairs (``walls.suction``, default structures): the pressure term of a
+fluid-structure pair uses max(p_i + p_j, 0) in place of p_i + p_j, so structures push the fluid but
+never pull it. Tensile pressures at walls are mostly the WCSPH tensile instability (at a flow
+separating from a plate tip, -48 kPa where a fluid particle at 3.6 m/s has rho u^2/2 = 6.5 kPa),
+and with them the symmetric term pulled fluid particles into thin plates
+(cases/thin_plate_impact_2d.yaml: median min fluid-plate distance 0.29 dp after the first contact,
+below 0.25 dp 41 % of the time with ``allow``; see the case file for the default). The structure
+receives the opposite of the same pair term (parsph.fsi.coupling), so it is not sucked either.
+``none`` applies the rule at walls too: in 2D it kept a dam break's free-surface corner and its
+floor impacts out of the walls (min fluid-wall distance 0.62-0.82 dp against 0.10-0.36 dp), but
+in the coarse 3D dam break (dp = 0.02) the start-up tension under the rising gate then put two
+fluid particles 0.52 dp into the floor (0.26 dp with Adami's form), so it is not the default.
+Compressive states are unchanged by either (a hydrostatic tank has p_i + p_w >= 0 everywhere).
+``allow`` is Adami's form everywhere.
+Tried, not kept yet: holding the boundary pairs' kernel gradient at its maximum below h/2 = dp
+(Thomas & Couchman 1992), where Wendland's gradient falls to zero. With it the impact case spent
+1.6 % of the time below 0.25 dp (against 6.3 %), but the velocity divergence of the divergence
+kernels would then no longer be the continuity sum (tests/unit/test_divergence.py) unless they
+follow; left for a later change.
+
 Each body reads neighbours and writes only particle i (no atomics), so the same body runs under
 numba.prange and as one CUDA thread per particle.
 """
@@ -54,7 +74,7 @@ import numba
 import numpy as np
 
 from parsph.backend import CPU_JIT, PARALLEL_JIT
-from parsph.particles.fields import FLUID
+from parsph.particles.fields import FLUID, SOLID
 from parsph.sph import smoothing
 
 DIFFUSION = {"none": 0, "molteni": 1, "fourtakas": 2}
@@ -67,15 +87,26 @@ def build(jit, f_kernel):
     pressure_floor = build_pressure_floor(jit)
 
     @jit
+    def pair_suction(mode, solid):
+        """The suction flag of one boundary pair from walls.suction (boundary.walls.SUCTION):
+        0 (no pull) for none, and for structures under structures; 1 (Adami) otherwise."""
+        if mode == 2:
+            return 0 if solid else 1
+        return mode
+
+    @jit
     def boundary_pair(dx, dy, dz, r2, fij, du0, du1, du2, udr, rhoi, rhoj, pi, pj, mj, h, c0, eta2,
-                      viscosity, nu, alpha_av, no_slip):
+                      viscosity, nu, alpha_av, no_slip, suction):
         """Acceleration of fluid particle i due to boundary (wall or structure) particle j.
 
         The single definition of the fluid-boundary pair force: the fluid rates add it to a_i and
         the FSI coupling (parsph.fsi.coupling) gives the structure particle j exactly -m_i times
         it, so the coupling forces cancel pair by pair. du = v_i - vw_j (the wall's ghost
         velocity) is used by the viscous term, udr = (v_i - v_j).r_ij by the artificial viscosity."""
-        coef = -mj * (pi + pj) / (rhoi * rhoj)
+        ps = pi + pj
+        if suction == 0 and ps < 0.0:
+            ps = 0.0  # walls.suction = none: the boundary pushes, never pulls (module docstring)
+        coef = -mj * ps / (rhoi * rhoj)
         if viscosity == 2 and udr < 0.0:
             coef += mj * alpha_av * c0 * h * udr / ((r2 + eta2) * 0.5 * (rhoi + rhoj))
         coef *= fij
@@ -115,7 +146,8 @@ def build(jit, f_kernel):
         and ghost velocity of i's side, and its copies. Returns i's acceleration from them and their
         continuity term sum_c (u_ij . r_ic) F_ic V_c; the FSI coupling (parsph.fsi.coupling) gives
         j the opposite of the acceleration, from this same function."""
-        aw, tn, tm, tT, psd, vwsd, clip_mode = plates
+        aw, tn, tm, tT, psd, vwsd, clip_mode, suction_mode = plates
+        suction = pair_suction(suction_mode, True)  # thin plates are structures
         r2max = 4.0 * h * h
         sd = thin_side(xi0, xi1, xi2, j, tm, tn, three)
         sg = 1.0 if sd == 1 else -1.0
@@ -149,7 +181,7 @@ def build(jit, f_kernel):
             udc = du0 * ddx + du1 * ddy + du2 * ddz
             dri += udc * fc * (mj / rc)
             t0, t1, t2 = boundary_pair(ddx, ddy, ddz, rr2, fc, w0, w1, w2, udc, rhoi, rc, pi, pc, mj, h, c0, eta2,
-                                       viscosity, nu, alpha_av, no_slip)
+                                       viscosity, nu, alpha_av, no_slip, suction)
             ax += t0
             ay += t1
             az += t2
@@ -158,9 +190,10 @@ def build(jit, f_kernel):
     @jit
     def fluid_rates_one(i, x, v, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
                         diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
-        # plates = (aw, tn, tm, tT, psd, vwsd): one tuple, because a call with more than 30
-        # arguments compiles to CALL_FUNCTION_EX, which Numba cannot inline
+        # plates = (aw, tn, tm, tT, psd, vwsd, clip_mode, suction): one tuple, because a call with more
+        # than 30 arguments compiles to CALL_FUNCTION_EX, which Numba cannot inline
         tT = plates[3]  # the plate thickness marks thin-plate particles (thin_boundary reads the rest)
+        suction_mode = plates[7]
         # Vectors are carried as three scalars (z = 0 in 2D): LLVM keeps them in registers,
         # which it cannot do for a[i, d] (a may alias x or v). The dim test is loop invariant.
         three = x.shape[1] == 3
@@ -217,7 +250,8 @@ def build(jit, f_kernel):
                 w1 = vi1 - vw[j, 1]
                 w2 = (vi2 - vw[j, 2]) if three else 0.0
                 t0, t1, t2 = boundary_pair(dx, dy, dz, r2, fij, w0, w1, w2, udr, rhoi, rhoj, pi, p[j], mj, h,
-                                           c0, eta2, viscosity, nu, alpha_av, no_slip)
+                                           c0, eta2, viscosity, nu, alpha_av, no_slip,
+                                           pair_suction(suction_mode, ptype[j] == SOLID))
                 ax += t0
                 ay += t1
                 az += t2
@@ -246,27 +280,29 @@ def build(jit, f_kernel):
             a[i, 2] = az + g2
         drho[i] = rhoi * dri - 2.0 * delta * h * c0 * diff
 
-    return boundary_pair, thin_boundary, fluid_rates_one
+    return pair_suction, boundary_pair, thin_boundary, fluid_rates_one
 
 
-_boundary_pair, _thin_boundary, _fluid_rates_one = build(CPU_JIT, smoothing.f)
+_pair_suction, _boundary_pair, _thin_boundary, _fluid_rates_one = build(CPU_JIT, smoothing.f)
 
 
 @PARALLEL_JIT
 def fluid_rates(x, v, vw, rho, p, m, ptype, start, nbr, n, h, a_d, gvec, c0, rho0,
                 diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
     """a_i and drho_i/dt of every owned fluid particle (module docstring). ``plates``: the tuple
-    (aw, tn, tm, tT, psd, vwsd, clip_mode) of the thin-plate data and the wall pressure clip mode
-    (boundary.walls.CLIP_MODES; ``no_thin_plates`` when there are none)."""
+    (aw, tn, tm, tT, psd, vwsd, clip_mode, suction) of the thin-plate data, the wall pressure
+    clip mode (boundary.walls.CLIP_MODES) and the suction mode of boundary pairs
+    (boundary.walls.SUCTION); ``no_thin_plates`` when there are no thin plates."""
     for i in numba.prange(n):
         if ptype[i] == FLUID:
             _fluid_rates_one(i, x, v, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
                              diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates)
 
 
-def no_thin_plates(n: int, dim: int, clip_mode: int = 1) -> tuple:
-    """(aw, tn, tm, tT, psd, vwsd, clip_mode) for a particle set without thin plates: the
-    ``plates`` argument of ``fluid_rates`` and ``fsi.coupling.structure_force`` for callers outside
-    Simulation (the mode only acts on thin-plate copies, so it does not matter here)."""
+def no_thin_plates(n: int, dim: int, clip_mode: int = 1, suction: int = 2) -> tuple:
+    """(aw, tn, tm, tT, psd, vwsd, clip_mode, suction) for a particle set without thin plates:
+    the ``plates`` argument of ``fluid_rates`` and ``fsi.coupling.structure_force`` for callers
+    outside Simulation (the clip mode only acts on thin-plate copies, so it does not matter here;
+    suction is the walls.suction mode, default structures as in a case)."""
     return (np.zeros((n, dim)), np.zeros((n, dim)), np.zeros((n, dim)), np.zeros(n), np.zeros((n, 2)),
-            np.zeros((n, 2, dim)), int(clip_mode))
+            np.zeros((n, 2, dim)), int(clip_mode), int(suction))

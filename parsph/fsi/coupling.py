@@ -38,12 +38,13 @@ from parsph.particles.fields import FLUID, SOLID
 from parsph.sph import smoothing
 
 
-def build(jit, f_kernel, boundary_pair, thin_boundary):
+def build(jit, f_kernel, pair_suction, boundary_pair, thin_boundary):
     @jit
     def structure_force_one(j, x, v, vw, rho, p, mf, m, ptype, start, nbr, h, a_d, c0, viscosity, nu,
                             alpha_av, no_slip, inner, tic, pvem, vem, psi, hpdc, out, rho0, gvec, plates):
         """out_j = -(1/m_j) sum_f m_f a_{f<-j} (module docstring)."""
         tT = plates[3]  # one tuple: see fluid.wcsph.fluid_rates_one
+        suction = pair_suction(plates[7], True)  # walls.suction for a structure particle
         three = x.shape[1] == 3
         eta2 = 0.01 * h * h
         r2max = 4.0 * h * h
@@ -86,7 +87,7 @@ def build(jit, f_kernel, boundary_pair, thin_boundary):
                                               a_d, c0, rho0, gvec, eta2, viscosity, nu, alpha_av, no_slip, plates)
             else:
                 t0, t1, t2 = boundary_pair(dx, dy, dz, r2, fij, w0, w1, w2, udr, rho[i], rhoj, pi, pj, mj, h,
-                                           c0, eta2, viscosity, nu, alpha_av, no_slip)
+                                           c0, eta2, viscosity, nu, alpha_av, no_slip, suction)
             # divergence control (fluid.divergence): VEM with the mirrored p_VEM of a boundary
             # neighbour, HPDC with psi = 0 on it
             c = 0.0
@@ -109,7 +110,7 @@ def build(jit, f_kernel, boundary_pair, thin_boundary):
     return structure_force_one
 
 
-_structure_force_one = build(CPU_JIT, smoothing.f, wcsph._boundary_pair, wcsph._thin_boundary)
+_structure_force_one = build(CPU_JIT, smoothing.f, wcsph._pair_suction, wcsph._boundary_pair, wcsph._thin_boundary)
 
 
 @PARALLEL_JIT

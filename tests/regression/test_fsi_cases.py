@@ -84,20 +84,55 @@ def fluid_in_gate(out):
     return res
 
 
-@pytest.mark.parametrize("clip", ["accelerating", "none"])
-def test_dam_break_gate_keeps_the_fluid_out(tmp_path, clip):
+@pytest.mark.parametrize("clip,suction", [("accelerating", "structures"), ("none", "allow")])
+def test_dam_break_gate_keeps_the_fluid_out(tmp_path, clip, suction):
     """Case 5's gate lifts at up to 15 g. Adami's extrapolation then gives the gate particles above
     the water's top corner a negative pressure (the (g - a_w) term), which pulls that corner into
     the gate; it rides up inside and leaves the domain at 0.21 s (at dp = 0.002 it stopped case 5
-    at 0.17 s). With walls.pressure_clip = accelerating (the default) no fluid particle is inside the gate box
-    at any output up to 0.06 s; without it some are (measured: 1 at 0.02 s, 2 at 0.03-0.05 s,
-    5 at 0.06 s), which shows the test can see the failure."""
+    at 0.17 s). With the default walls.pressure_clip = accelerating no fluid particle is inside
+    the gate box at any output up to 0.06 s; with Adami's form (no clip, suction allowed) some
+    are (measured: 1 at 0.02 s, 2 at 0.03-0.05 s, 3 at 0.06 s), which shows the test can see
+    the failure. walls.suction = none alone, without the clip, mostly suffices too (1 particle
+    at 0.04 s only)."""
     out = tmp_path / "run"
     assert run_parsph(CASES / "dam_break_elastic_plate_2d.yaml", "--out", out, "--quiet", *GATE_COARSE,
-                      "--set", f"walls.pressure_clip={clip}") == 0
+                      "--set", f"walls.pressure_clip={clip}", "--set", f"walls.suction={suction}") == 0
     counts = fluid_in_gate(out)
     assert len(counts) >= 6
     if clip == "accelerating":
         assert all(c == 0 for _, c in counts), counts
     else:
         assert max(c for _, c in counts) >= 2, counts
+
+
+def thin_plate_impact(tmp_path, *extra):
+    """min fluid-structure distance (in dp) from the first contact on (t >= 0.1 s) of
+    cases/thin_plate_impact_2d.yaml (dp = 0.004, 0.3 s, 70-100 s here)."""
+    out = tmp_path / "tpi"
+    assert run_parsph(CASES / "thin_plate_impact_2d.yaml", "--out", out, "--quiet", *extra) == 0
+    d = diag(out)
+    dist = d["min_fs_distance"][d["time"] >= 0.1] / 0.004
+    assert len(dist) > 100
+    return dist
+
+
+def test_thin_plate_impact_keeps_the_fluid_out(tmp_path):
+    """A dam break onto a rigid 2-layer plate (impact, run-up, overtopping). With walls.suction =
+    structures (the default: structures push the fluid, never pull it) the fluid keeps to the
+    plate's faces: from the first contact on, median min fluid-plate distance 0.50 dp, below
+    0.25 dp in 4.3 % of the outputs (measured 2026-12-14). The 0.5 dp bar of VALIDATION.md case 3
+    is not met at every instant (single outputs down to 0.016 dp at this resolution): the bars
+    here are on the median and on the fraction of time inside, about midway between this state
+    and the earlier scheme's (next test)."""
+    d = thin_plate_impact(tmp_path)
+    assert np.median(d) > 0.4 and (d < 0.25).mean() < 0.15, (np.median(d), (d < 0.25).mean())
+
+
+@pytest.mark.slow
+def test_thin_plate_impact_with_suction_lets_the_fluid_in(tmp_path):
+    """The same case with walls.suction = allow (Adami's symmetric pressure term, the earlier
+    scheme): the fluid sat inside the plate much of the time (median 0.29 dp, below 0.25 dp in
+    41 % of the outputs, down to 0.003 dp), which shows the bars of the test above can see the
+    failure (slow tier only, to keep CI short)."""
+    d = thin_plate_impact(tmp_path, "--set", "walls.suction=allow")
+    assert np.median(d) < 0.35 and (d < 0.25).mean() > 0.3, (np.median(d), (d < 0.25).mean())

@@ -142,7 +142,7 @@ def kernel_checks(yaml_path, sets) -> dict:
 
     def plates_dev(aw_d):
         p = zeros_plates
-        return (aw_d,) + tuple(up(a) for a in p[1:6]) + (p[6],)
+        return (aw_d,) + tuple(up(a) for a in p[1:6]) + tuple(p[6:])  # the arrays, then the integer modes
 
     # EOS (on a fresh density)
     p_c = s.p.copy()

@@ -4,7 +4,7 @@ import pytest
 
 from parsph.config.load import from_mapping
 from parsph.config.schema import Case
-from parsph.particles.fields import FLUID, WALL
+from parsph.particles.fields import FLUID, SOLID, WALL
 from parsph.simulation import Simulation
 
 
@@ -78,3 +78,60 @@ def test_pressure_gradient_patch_test_and_wall_extrapolation(tmp_path):
     assert w.sum() > 10
     c2 = sim.c0 ** 2  # the hydrostatic profile continued to y = -dp/2
     np.testing.assert_allclose(s.p[w], 1000 * c2 * (np.exp(9.81 * 0.41 / c2) - 1), rtol=1e-3)
+
+
+
+
+def _push_of_a_wall(gap, suction="none", p0=1000.0, kind=WALL):
+    """y-acceleration of one fluid particle ``gap`` (in dp) above the first row of a 3-row lattice
+    of boundary particles of type ``kind`` (walls or a structure), everything at p = p0, no
+    gravity, no viscosity."""
+    from parsph.boundary import walls
+    from parsph.fluid import wcsph
+    from parsph.sph import smoothing
+
+    dp, rho0, c0 = 0.01, 1000.0, 20.0
+    h = 2.0 * dp
+    wx = np.arange(-6, 7) * dp
+    wall = np.array([(xx, -k * dp) for k in range(3) for xx in wx])
+    x = np.vstack([[0.0, gap * dp], wall])
+    n = len(x)
+    ptype = np.full(n, kind, np.int8)
+    ptype[0] = FLUID
+    # fluid particle 0 lists every wall particle within 2h; the walls list nothing
+    r = np.linalg.norm(x - x[0], axis=1)
+    nbr = np.flatnonzero((r < 2 * h) & (np.arange(n) > 0)).astype(np.int64)
+    start = np.array([0, len(nbr)] + [len(nbr)] * (n - 1), np.int64)
+    v = np.zeros((n, 2))
+    rho = np.full(n, rho0)
+    p = np.full(n, p0)
+    m = np.full(n, rho0 * dp * dp)
+    a = np.zeros((n, 2))
+    drho = np.zeros(n)
+    plates = wcsph.no_thin_plates(n, 2, suction=walls.SUCTION[suction])
+    wcsph.fluid_rates(x, v, v, rho, p, m, ptype, start, nbr, n, h, smoothing.alpha(2, h), np.zeros(3), c0, rho0,
+                      wcsph.DIFFUSION["none"], 0.1, wcsph.VISCOSITY["none"], 0.0, 0.0, True, a, drho,
+                      np.zeros(n, np.int8), False, plates)
+    assert abs(a[0, 0]) <= 1e-9 * abs(a[0, 1])  # symmetric lattice: the push is normal to the wall
+    return a[0, 1]
+
+
+def test_boundary_never_pulls_without_suction():
+    """walls.suction (fluid.wcsph docstring): under tension (p = -1 kPa on both sides of the pair)
+    Adami's p_f + p_w pulls a fluid particle into the wall; with suction = none the pair term is
+    max(p_f + p_w, 0) and the wall does not act, while the push under compression is unchanged
+    (and away from the wall)."""
+    for gap in (1.0, 0.5, 0.2):
+        assert _push_of_a_wall(gap, "allow", -1000.0) < 0.0
+        assert _push_of_a_wall(gap, "none", -1000.0) == 0.0
+        push = _push_of_a_wall(gap, "none", 1000.0)
+        assert push > 0.0 and push == _push_of_a_wall(gap, "allow", 1000.0)
+
+
+def test_by_default_structures_never_pull_and_walls_keep_adamis_form():
+    """walls.suction = structures (the default): under tension a structure lattice does not act
+    on the fluid particle, a wall lattice pulls it as in Adami's form."""
+    for gap in (1.0, 0.5):
+        assert _push_of_a_wall(gap, "structures", -1000.0, SOLID) == 0.0
+        assert _push_of_a_wall(gap, "structures", -1000.0, WALL) == _push_of_a_wall(gap, "allow", -1000.0, WALL) < 0.0
+        assert _push_of_a_wall(gap, "structures", 1000.0, SOLID) == _push_of_a_wall(gap, "allow", 1000.0, SOLID) > 0.0

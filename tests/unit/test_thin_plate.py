@@ -10,7 +10,6 @@ import pytest
 from conftest import CASES, run_parsph
 from parsph.config.load import load_case
 from parsph.config.schema import Case
-from parsph.boundary.walls import CLIP_MODES
 from parsph.fsi import thin
 from parsph.particles.fields import FLUID, SOLID, WALL
 from parsph.simulation import Simulation
@@ -154,7 +153,7 @@ def test_coupling_forces_cancel_with_a_thin_plate(tmp_path, viscosity):
     fl = sim.case.fluid
     wcsph.fluid_rates(s.x, s.v, s.vw, s.rho, s.p, s.mf, s.ptype, fs_start, fs_nbr, n, sim.h, sim.a_d, sim.gvec,
                       sim.c0, sim.rho0, wcsph.DIFFUSION[fl.diffusion], fl.delta, wcsph.VISCOSITY[fl.viscosity], fl.nu,
-                      fl.alpha, True, a, np.zeros(s.n), s.inner, True, (s.aw, s.tn, s.tm, s.tT, s.psd, s.vwsd, CLIP_MODES[sim.case.walls.pressure_clip]))
+                      fl.alpha, True, a, np.zeros(s.n), s.inner, True, sim.plates())
     a[f] -= sim.gvec[:2]
     divergence.vem_acceleration(s.x, s.rho, s.mf, s.ptype, s.pvem, s.inner, fs_start, fs_nbr, n, sim.h, sim.a_d, acc)
     a[f] += acc[f]
