@@ -19,8 +19,12 @@
 #   the clip on every wall and structure (pressure_clip = all): contact 0.2053 vs 0.2426 s; div_rms
 #   0.156 vs 0.304 1/s over the 0.1 s before contact (1.95x), 0.342 vs 1.345 over the 30 ms after
 #   it (3.9x), 0.70 vs 0.88 over the next 27 ms: the 5x criterion FAILS; p_noise_rms 25 vs 50,
-#   56 vs 137, 102 vs 81 Pa. At first impact fluid particles get inside the two-layer plate
-#   (min fluid-structure distance 0.005-0.03 dp): not a criterion of this case, but of case 3.
+#   56 vs 137, 102 vs 81 Pa. At first impact fluid particles got inside the two-layer plate
+#   (min fluid-structure distance 0.005-0.03 dp), pulled in by tensile pair pressures.
+#   With walls.suction = none (structures and walls push, never pull; for the plate the same rule
+#   as the default structures), same settings otherwise: contact 0.2413 s, tip +0.0457 m at
+#   0.30 s, min fluid-plate distance 0.039 dp in the 30 ms after contact (median 0.43 dp, 16 % of
+#   outputs below 0.25 dp), 0.24 dp after that; div_rms 0.250 / 0.780, p_noise 41 / 128 Pa.
 #   dp = 0.001 (the refinement criterion) not run.
 # Tiers: CI   --set time.end=0.05 (gate and start of the collapse)
 #        full (this file, dp = 0.002, 1 s) and --set particles.dp=0.001 (the original study's

@@ -10,10 +10,15 @@
 #   not documented in the source; it changes the phase, not the frequency criterion.
 # Thin plate: at dp = 0.002 the plate is two particles thick, thinner than the kernel support
 #   (4 dp): the thin-plate treatment is on automatically (parsph.fsi.thin; the run log says so).
-# Measured (dp = 0.002, --set time.end=0.25, 1 thread, 10 min, 2026-12-14): min fluid-structure
-#   distance 0.607 dp (at 0.195 s; criterion 0.5 dp; 0.41 dp with one oil block, see below), fluid
-#   mass exact, |F_x| on the plate <= 21.7 N/m, tip x -1.37 mm at 0.25 s. The 5 s run (frequency
-#   criterion) and the dp = 0.001 refinement were not run here (hours).
+# Measured (dp = 0.002, 1 thread, 2026-12-14), min fluid-structure distance per 0.1 s window
+#   from t = 0 (criterion 0.5 dp):
+#     4b8411e (Adami's symmetric pair term, walls.suction = allow today):
+#       0.81 0.61 0.62 0.27 0.035 0.025 0.010 0.008 dp up to 0.8 s: from 0.4 s the fluid sits
+#       inside the plate, between its two columns (pair tension pulled it in); FAILS
+#     walls.suction = none (the plate rule is the default structures'):
+#       0.81 0.63 0.65 0.71 0.38 0.50 0.31 0.31 dp up to 0.8 s; still FAILS (0.31 dp)
+#   Both: fluid mass exact, tip x -0.6 to -6.7 mm, |F_x| on the plate <= 51 N/m. The 5 s run
+#   (frequency criterion) and the dp = 0.001 refinement were not completed here (hours).
 # Tiers: CI   --set time.end=0.1 (start-up only, runs here in minutes)
 #        full (this file, 5 s) and --set particles.dp=0.001 (refinement): hours here, use jobs/
 case:
