@@ -25,6 +25,11 @@
 #   as the default structures), same settings otherwise: contact 0.2413 s, tip +0.0457 m at
 #   0.30 s, min fluid-plate distance 0.039 dp in the 30 ms after contact (median 0.43 dp, 16 % of
 #   outputs below 0.25 dp), 0.24 dp after that; div_rms 0.250 / 0.780, p_noise 41 / 128 Pa.
+#   Like for like (walls.suction = none, default clip), plain delta-SPH: contact 0.2408 s, tip
+#   +0.0442 m at 0.30 s; div_rms ratio plain / VEM+HPDC 1.20 (0.1-0.2 s), 1.26 (0.14 s to
+#   contact), 1.28 (30 ms after), 1.16 (after): the 5x criterion FAILS by far (the 1.95x / 3.9x
+#   above compare runs whose contacts differ by 37 ms); p_noise 31 / 52 / 139 / 82 Pa plain
+#   against 25 / 41 / 128 / 285 Pa with VEM + HPDC (higher after the impact).
 #   dp = 0.001 (the refinement criterion) not run.
 # Tiers: CI   --set time.end=0.05 (gate and start of the collapse)
 #        full (this file, dp = 0.002, 1 s) and --set particles.dp=0.001 (the original study's
