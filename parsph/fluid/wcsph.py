@@ -54,7 +54,8 @@ and with them the symmetric term pulled fluid particles into thin plates
 below 0.25 dp 41 % of the time with ``allow``; see the case file for the default). The structure
 receives the opposite of the same pair term (parsph.fsi.coupling), so it is not sucked either.
 ``none`` applies the rule at walls too: in 2D it kept a dam break's free-surface corner and its
-floor impacts out of the walls (min fluid-wall distance 0.62-0.82 dp against 0.10-0.36 dp), but
+floor impacts out of the walls (min fluid-wall distance 0.62-0.82 dp against 0.10-0.36 dp, in a
+run with pressure_clip = all and a trial gradient change also on), but
 in the coarse 3D dam break (dp = 0.02) the start-up tension under the rising gate then put two
 fluid particles 0.52 dp into the floor (0.26 dp with Adami's form), so it is not the default.
 Compressive states are unchanged by either (a hydrostatic tank has p_i + p_w >= 0 everywhere).
