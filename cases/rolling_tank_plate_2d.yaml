@@ -17,6 +17,8 @@
 #       inside the plate, between its two columns (pair tension pulled it in); FAILS
 #     walls.suction = none (the plate rule is the default structures'):
 #       0.81 0.63 0.65 0.71 0.38 0.50 0.31 0.31 dp up to 0.8 s; still FAILS (0.31 dp)
+#     default (structures; the tank walls keep Adami's form): the same to 0.8 s, then 0.51 0.16
+#       0.25 0.08 0.07 dp to 1.27 s (closest pairs near the tip at the free surface); FAILS
 #   Both: fluid mass exact, tip x -0.6 to -6.7 mm, |F_x| on the plate <= 51 N/m. The 5 s run
 #   (frequency criterion) and the dp = 0.001 refinement were not completed here (hours).
 # Tiers: CI   --set time.end=0.1 (start-up only, runs here in minutes)
