@@ -324,7 +324,8 @@ class DeviceStepper:
         clip = walls.CLIP_MODES[c.walls.pressure_clip]
         K.launch(K.k_walls, n, d["x"], v, d["rho"], d["p"], d["vw"], d["aw"], d["ptype"], start, nbr, n, h, a_d,
                  self.gvec, sim.c2, sim.rho0, no_slip, clip, self.tn, self.tm, self.tT, self.psd, self.vwsd)
-        plates = (d["aw"], self.tn, self.tm, self.tT, self.psd, self.vwsd, clip, walls.SUCTION[c.walls.suction])
+        # the device's thin-plate arrays, then the integer modes exactly as the CPU path builds them
+        plates = (d["aw"], self.tn, self.tm, self.tT, self.psd, self.vwsd) + sim.plates()[6:]
         visc = wcsph.VISCOSITY[fl.viscosity]
         mf = d["mf"]
         if fl.vem or fl.hpdc:

@@ -106,7 +106,7 @@ def build(jit, f_kernel):
         velocity) is used by the viscous term, udr = (v_i - v_j).r_ij by the artificial viscosity."""
         ps = pi + pj
         if suction == 0 and ps < 0.0:
-            ps = 0.0  # walls.suction = none: the boundary pushes, never pulls (module docstring)
+            ps = 0.0  # suction flag 0 (pair_suction): the boundary pushes, never pulls (module docstring)
         coef = -mj * ps / (rhoi * rhoj)
         if viscosity == 2 and udr < 0.0:
             coef += mj * alpha_av * c0 * h * udr / ((r2 + eta2) * 0.5 * (rhoi + rhoj))

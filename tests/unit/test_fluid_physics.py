@@ -80,8 +80,6 @@ def test_pressure_gradient_patch_test_and_wall_extrapolation(tmp_path):
     np.testing.assert_allclose(s.p[w], 1000 * c2 * (np.exp(9.81 * 0.41 / c2) - 1), rtol=1e-3)
 
 
-
-
 def _push_of_a_wall(gap, suction="none", p0=1000.0, kind=WALL):
     """y-acceleration of one fluid particle ``gap`` (in dp) above the first row of a 3-row lattice
     of boundary particles of type ``kind`` (walls or a structure), everything at p = p0, no
