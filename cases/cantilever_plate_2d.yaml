@@ -1,33 +1,39 @@
 # Case 2: free oscillation of a cantilever plate (Gray, Monaghan & Swift 2001, CMAME), no gravity.
 # Checks: TLSPH bending accuracy: period and first peak against thin-plate theory, energy
-#   conservation, amplitude decay (VALIDATION.md case 2). The root (0.06 m, SPHinXsys) sits in a
-#   fixed base: its particles are clamped.
+#   conservation, amplitude decay (VALIDATION.md case 2).
+# Clamp: clamp_nodes: face. The plate's free part x in [0, L] is the lattice; the clamp condition
+#   u = 0 sits on one layer of fixed nodes on the face x = 0 (parsph.particles.generate.
+#   structure_points). VALIDATION.md describes the reference codes' clamp, a root (0.06 m,
+#   SPHinXsys) held fixed inside a fixed base: that is clamp_nodes: fill, the comparison tier
+#   below. Both converge to the same continuum; the face clamp has about half the error:
+#   modal (cases/reference/cantilever_sph_modal.py --clamp fill face, no stabilisation), vs the
+#   plane-strain continuum: fill +7.70 / +3.23 / +1.55 %, face +4.20 / +1.68 / +0.73 % at
+#   H/dp = 5 / 10 / 20 (both first order in dp; K symmetric, all eigenvalues positive).
 # Reference: omega = 24.731 rad/s, T = 0.2541 s, A = V_f c_K / omega = 0.02306 m (V_f = 0.01).
 #   The plane-strain continuum the SPH plate converges to has T = 0.2551-0.2552 s (+0.41-0.45 %,
-#   shear and rotary inertia at H/L = 0.1; cases/reference/cantilever_plane_strain_fe.py). The
-#   SPH periods measured here, +3.15 % at H/dp = 10 and +1.67 % at H/dp = 20, are therefore
-#   +2.7 % and +1.2 % of discretisation error, first order in dp. With F1st (--set
-#   structures[0].gradient=f1st, DHGC + RS kept) the period is 0.2805 s (+10.4 %) at H/dp = 10:
-#   the gradient's accuracy across the thickness dominates the error.
-# Split of the H/dp = 10 error (2026-12-14, 0.6 s runs and cases/reference/cantilever_sph_modal.py):
-#   the linearised SPH plate without stabilisation has T = 0.26340 s (+3.23 % vs the continuum),
-#   and the time-domain run without hourglass control and RS gives 0.26338 s, so the amplitude
-#   and the crossing-based estimate add nothing. RS alone leaves it (0.26337 s); DHGC + RS gives
-#   0.26212 s (+3.16 %), constant alpha = 5 + RS 0.26056 s (+2.54 %, alpha = 5 stiffens by 1.1 %).
-#   The discretisation error sits at the clamp: the mid-line deflection of the run exceeds the
-#   beam's by a root rotation of ~4e-3 rad (3.5 % of the tip deflection); the fits of the
-#   particles within 2h of x = 0 straddle the jump in curvature there. So the DHGC-vs-constant
-#   criterion fails for a reason outside the hourglass control: the soft clamp (+3.2 %) is
-#   partly cancelled by alpha = 5's stiffening. Hourglass control without RS is unstable here
-#   (flutter, parsph check warns): energy 0.16 -> 70-90 J/m by t = 0.02 (DHGC) / 0.07 s (alpha 5).
-#   Modal, no stabilisation: +7.70 / +3.23 / +1.55 % vs the continuum at H/dp = 5 / 10 / 20, first
-#   order in dp. Original preset (F1st, nothing else), 0.6 s: T = 0.2856 s (+12.4 %), first peak
-#   +9.8 %, hourglass error up to 0.25 in a zig-zag at the root (enhanced: 0.010; parsph-post fields
-#   RUN_original RUN_enhanced --field herr shows it side by side).
+#   shear and rotary inertia at H/L = 0.1; cases/reference/cantilever_plane_strain_fe.py).
+# Measured, H/dp = 10, 1 s (2026-12-14, 1 thread):
+#   face, DHGC + RS (this file): T = 0.25782 s (+1.46 %), first peak -0.34 %, energy drift
+#     1.85 %, decay over 3 periods 0.45 %: every criterion passes.
+#   face, constant alpha = 5 + RS: T = 0.25619 s (+0.82 %), energy drift 2.56 % (FAILS 2 %).
+#     DHGC-vs-constant still FAILS: the discretisation is still softer than the continuum
+#     (+1.7 % modal), and alpha = 5's stiffening (~1.1 %) partly cancels that.
+#   fill (--set structures[0].clamp_nodes=fill), DHGC + RS: T = 0.2621 s (+3.15 %, FAILS 3 %);
+#     the error sits at the clamp (root rotation ~4e-3 rad, 3.5 % of the tip deflection: the fits
+#     of the particles within 2h of x = 0 straddle the root's jump in curvature).
+#   fill, 0.6 s runs: no stabilisation 0.26338 s (the modal 0.26340 s: amplitude and the
+#     crossing-based estimate add nothing), RS alone 0.26337 s, constant alpha = 5 + RS 0.26056 s.
+#   Hourglass control without RS is unstable here (flutter, parsph check warns): energy
+#     0.16 -> 70-90 J/m by t = 0.02 (DHGC) / 0.07 s (alpha 5).
+#   F1st (--set structures[0].gradient=f1st, DHGC + RS kept, fill): 0.2805 s (+10.4 %); original
+#     preset (F1st, nothing else, fill), 0.6 s: 0.2856 s (+12.4 %), first peak +9.8 %, hourglass
+#     error up to 0.25 in a zig-zag at the root (enhanced: 0.010; parsph-post fields RUN_original
+#     RUN_enhanced --field herr shows it side by side).
 # Tiers: CI   (this file, H/dp = 10, ~1.5 min here)
 #        full --set particles.dp=0.001 (H/dp = 20), --set particles.dp=0.0005 (H/dp = 40, long)
 #        variant --set structures[0].initial_velocity.vf=0.05 (large amplitude)
-#        comparison --set structures[0].hourglass.kind=constant (alpha = 5)
+#        comparison --set structures[0].hourglass.kind=constant (alpha = 5);
+#                   --set structures[0].clamp_nodes=fill (the reference codes' clamp)
 case:
   name: cantilever_plate_2d
   description: clamped plate released with its first bending mode, V_f = 0.01
@@ -40,6 +46,7 @@ structures:
     lo: [-0.06, -0.01]
     hi: [0.2, 0.01]
     material: {model: saint_venant_kirchhoff, rho0: 1000.0, E: 2.0e6, nu: 0.3975}
+    clamp_nodes: face
     clamps:
       - {lo: [-0.07, -0.02], hi: [0.0, 0.02]}
     initial_velocity: {kind: cantilever_mode, vf: 0.01, root: 0.0, length: 0.2, axis: 0}

@@ -68,7 +68,7 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
         blocks.append(generate.Block(b.name, WALL, generate.lattice(b.lo, b.hi, dp)))
     n_before_solids = len(blocks)
     for b in case.structures:
-        blocks.append(generate.Block(b.name, SOLID, generate.lattice(b.lo, b.hi, dp)))
+        blocks.append(generate.Block(b.name, SOLID, generate.structure_points(b, dp)))
     n = sum(b.n for b in blocks)
     data = {
         "gid": np.arange(n, dtype=np.int64),
@@ -133,7 +133,7 @@ def added_mass_dt(case) -> float | None:
     f = case.fsi
     # a structure whose particles are all clamped (a rigid obstacle) cannot ring
     dp = case.particles.dp
-    moving = [st for st in case.structures if not generate.clamped(generate.lattice(st.lo, st.hi, dp), st.clamps).all()]
+    moving = [st for st in case.structures if not generate.clamped(generate.structure_points(st, dp), st.clamps).all()]
     if not (moving and case.fluid_blocks and case.fluid.c0) or (f.added_mass_limit <= 0 and f.interface_limit <= 0):
         return None
     mu = min(st.material.rho0 * min(hi - lo for lo, hi in zip(st.lo, st.hi)) for st in moving)
@@ -289,7 +289,10 @@ class Simulation:
         return out
 
     def _apply_motions(self, t: float) -> None:
-        """Positions, velocities and accelerations (aw) of every moving group at time t, owned and ghosts."""
+        """Positions, velocities and accelerations (aw) of every moving group at time t, owned and ghosts.
+        Remembers t: a neighbour-list build re-applies the motions at the pose the walls were last
+        given (the predictor's t + dt/2 when the build falls between predictor and corrector)."""
+        self._motion_t = t
         s = self.store
         for motion, lo, hi, removed in self.motions:
             if removed:
@@ -490,7 +493,10 @@ class Simulation:
         disp = integrator.max_displacement(s.x, s.xb, s.n_owned)
         if self.comm.allreduce_max(disp) > self.skin_limit or (step_start and self._motions_due_removal()):
             self.build_neighbours()
-            self._apply_motions(self.t)
+            # new ghosts of moving walls lack aw (not a ghost field): re-apply the current pose.
+            # Before 2026-12-14 this used the step's start time t, which put the walls back at t for
+            # the corrector's rates whenever the build fell between predictor and corrector
+            self._apply_motions(self._motion_t)
 
     def rates(self, push_history: bool = False) -> None:
         """Fluid rates (with the coupling force on the structures), then structure rates
@@ -660,6 +666,7 @@ class Simulation:
         self._divergence_stage("predict", dt)
         self._apply_motions(self.t + 0.5 * dt)
         self.ensure_neighbours()
+        n = s.n_owned  # a rebuild here may have migrated particles: the corrector must see the new owned rows
         self.rates()
         integrator.correct(s.x, s.v, s.rho, s.x0, s.v0, s.rho0, s.a, s.drho, s.ptype, s.fixed, n, dt)
         self._divergence_stage("correct", dt)
@@ -695,6 +702,7 @@ class Simulation:
         self._divergence_stage("predict", dt)
         self._apply_motions(self.t + 0.5 * dt)
         self.ensure_neighbours()
+        n = s.n_owned  # as in advance(): the owned rows after a mid-step rebuild (migration)
         self.fluid_rates()
         integrator.correct(s.x, s.v, s.rho, s.x0, s.v0, s.rho0, s.a, s.drho, s.ptype, s.fixed, n, dt,
                            integrator.FLUID_ONLY)

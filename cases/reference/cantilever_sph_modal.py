@@ -29,6 +29,7 @@ import math
 import os
 import sys
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -42,15 +43,19 @@ E, NU, RHO = 2.0e6, 0.3975, 1000.0
 T_THIN, T_CONTINUUM = 0.2541, 0.25515
 
 
-def plate(dp: float):
-    """The case's lattice: cell centres of [-ROOT, L] x [-H/2, H/2]; x < 0 is the clamp."""
-    X = generate.lattice([-ROOT, -H / 2], [L, H / 2], dp)
-    return X, X[:, 0] < 0.0
+def plate(dp: float, clamp: str = "fill"):
+    """The case's plate, built by the case's generator (parsph.particles.generate.structure_points):
+    cell centres of [-ROOT, L] x [-H/2, H/2], held fixed for x <= 0 (clamp "fill"), or the free
+    lattice x > 0 plus fixed nodes on the face x = 0 (clamp "face")."""
+    spec = SimpleNamespace(lo=(-ROOT, -H / 2), hi=(L, H / 2), clamp_nodes=clamp,
+                           clamps=(SimpleNamespace(lo=(-ROOT - H, -H), hi=(0.0, H)),))
+    X = generate.structure_points(spec, dp)
+    return X, generate.clamped(X, spec.clamps)
 
 
-def bending_shape(dp: float) -> np.ndarray:
+def bending_shape(dp: float, clamp: str = "fill") -> np.ndarray:
     """Unit vector of the free degrees of freedom: v_y = f(x)/f(L), v_x = 0 (VALIDATION.md case 2)."""
-    X, fixed = plate(dp)
+    X, fixed = plate(dp, clamp)
     k, x = 1.875 / L, X[~fixed, 0]
     f = ((math.cos(k * L) + math.cosh(k * L)) * (np.cosh(k * x) - np.cos(k * x))
          + (math.sin(k * L) - math.sinh(k * L)) * (np.sinh(k * x) - np.sin(k * x)))
@@ -60,8 +65,8 @@ def bending_shape(dp: float) -> np.ndarray:
     return u / np.linalg.norm(u)
 
 
-def stiffness(dp: float, scheme: str, alpha: float) -> np.ndarray:
-    X, fixed = plate(dp)
+def stiffness(dp: float, scheme: str, alpha: float, clamp: str = "fill") -> np.ndarray:
+    X, fixed = plate(dp, clamp)
     ref = tlsph.setup_reference(X, dp * dp, 2 * dp, dp, scheme=scheme)
     lam, mu = materials.lame(E, NU)
     n = len(X)
@@ -81,34 +86,35 @@ def main():
     ap.add_argument("--hdp", type=int, nargs="+", default=[5, 10], help="particles across the thickness H/dp")
     ap.add_argument("--scheme", nargs="+", default=["f2nd"], choices=["f1st", "f2nd"])
     ap.add_argument("--alpha", type=float, nargs="+", default=[0.0], help="constant hourglass coefficient(s)")
+    ap.add_argument("--clamp", nargs="+", default=["fill"], choices=["fill", "face"],
+                    help="clamp_nodes of the case's structure (fill: the root held fixed; face: nodes on x = 0)")
     a = ap.parse_args()
     for hdp in a.hdp:
         dp = H / hdp
-        for scheme in a.scheme:
-            for alpha in a.alpha:
-                t0 = time.time()
-                K = stiffness(dp, scheme, alpha)
-                asym = np.abs(K - K.T).max() / np.abs(K).max()
-                shape = bending_shape(dp)
-                if alpha > 0:
-                    lam, vec = np.linalg.eig(K)
-                    growth = float(np.sqrt(lam.astype(complex)).imag.max())
-                    extra = f", fastest growth {growth:.3g} /s"
-                else:
-                    lam, vec = np.linalg.eigh(0.5 * (K + K.T))
-                    extra = ""
-                # the first bending mode: the eigenvector closest to the case's initial velocity
-                # shape (the lowest eigenvalue can be a spurious, nearly zero-energy mode)
-                share = np.abs(np.conj(vec).T @ shape) / np.linalg.norm(vec, axis=0)
-                k = int(np.argmax(share))
-                lowest = int(np.argmin(lam.real))
-                T = 2 * math.pi / math.sqrt(lam[k].real)
-                if k != lowest:
-                    extra += (f"; the lowest mode (T = {2 * math.pi / math.sqrt(lam[lowest].real):.5f} s, "
-                              f"overlap {share[lowest]:.2f}) is not the bending one (overlap {share[k]:.2f})")
-                print(f"H/dp = {hdp:3d} {scheme} alpha = {alpha:g}: T_1 = {T:.5f} s ({100 * (T / T_CONTINUUM - 1):+.2f} % "
-                      f"vs the continuum, {100 * (T / T_THIN - 1):+.2f} % vs thin plate); |K-K^T|/|K| = {asym:.1e}"
-                      f"{extra}  [{time.time() - t0:.0f} s]", flush=True)
+        for scheme, alpha, clamp in ((s, al, c) for s in a.scheme for al in a.alpha for c in a.clamp):
+            t0 = time.time()
+            K = stiffness(dp, scheme, alpha, clamp)
+            asym = np.abs(K - K.T).max() / np.abs(K).max()
+            shape = bending_shape(dp, clamp)
+            if alpha > 0:
+                lam, vec = np.linalg.eig(K)
+                growth = float(np.sqrt(lam.astype(complex)).imag.max())
+                extra = f", fastest growth {growth:.3g} /s"
+            else:
+                lam, vec = np.linalg.eigh(0.5 * (K + K.T))
+                extra = ""
+            # the first bending mode: the eigenvector closest to the case's initial velocity
+            # shape (the lowest eigenvalue can be a spurious, nearly zero-energy mode)
+            share = np.abs(np.conj(vec).T @ shape) / np.linalg.norm(vec, axis=0)
+            k = int(np.argmax(share))
+            lowest = int(np.argmin(lam.real))
+            T = 2 * math.pi / math.sqrt(lam[k].real)
+            if k != lowest:
+                extra += (f"; the lowest mode (T = {2 * math.pi / math.sqrt(lam[lowest].real):.5f} s, "
+                          f"overlap {share[lowest]:.2f}) is not the bending one (overlap {share[k]:.2f})")
+            print(f"H/dp = {hdp:3d} {scheme} alpha = {alpha:g} clamp {clamp}: T_1 = {T:.5f} s ({100 * (T / T_CONTINUUM - 1):+.2f} % "
+                  f"vs the continuum, {100 * (T / T_THIN - 1):+.2f} % vs thin plate); |K-K^T|/|K| = {asym:.1e}"
+                  f"{extra}  [{time.time() - t0:.0f} s]", flush=True)
 
 
 if __name__ == "__main__":

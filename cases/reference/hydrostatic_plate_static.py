@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -46,10 +47,14 @@ def fe_deflection(nx: int, ny: int) -> float:
     return float(np.mean([u[2 * (r * nnx + nx) + 1] for r in range(2 * ny + 1)]))
 
 
-def sph_deflection(hdp: int) -> float:
+def sph_deflection(hdp: int, clamp: str = "fill") -> float:
     dp = T / hdp
-    X = generate.lattice([-0.1, -T], [L + 0.1, 0.0], dp)  # the case's plate block
-    fixed = (X[:, 0] < 0.0) | (X[:, 0] > L)
+    # the case's plate block and clamps, built by the case's generator
+    spec = SimpleNamespace(lo=(-0.1, -T), hi=(L + 0.1, 0.0), clamp_nodes=clamp,
+                           clamps=(SimpleNamespace(lo=(-0.2, -2 * T), hi=(0.0, T)),
+                                   SimpleNamespace(lo=(L, -2 * T), hi=(L + 0.2, T))))
+    X = generate.structure_points(spec, dp)
+    fixed = generate.clamped(X, spec.clamps)
     ref = tlsph.setup_reference(X, dp * dp, 2 * dp, dp)
     lam, mu = materials.lame(E, NU)
     free = np.flatnonzero(~fixed)
@@ -67,6 +72,8 @@ def sph_deflection(hdp: int) -> float:
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hdp", type=int, nargs="*", default=[4, 10], help="SPH particles across the thickness")
+    ap.add_argument("--clamp", nargs="*", default=["fill"], choices=["fill", "face"],
+                    help="clamp_nodes of the case's plate (fill: the ends held fixed; face: nodes on x = 0 and L)")
     ap.add_argument("--fe", nargs="*", default=["40x2", "80x4", "160x4"], help="Q9 meshes NXxNY")
     a = ap.parse_args()
     print(f"thin plate: w_mid = {W_THIN:.4e} m")
@@ -74,9 +81,9 @@ def main():
         nx, ny = (int(v) for v in m.split("x"))
         w = fe_deflection(nx, ny)
         print(f"plane-strain continuum, Q9 {nx} x {ny}: w_mid = {w:.4e} m ({100 * (w / W_THIN - 1):+.2f} %)", flush=True)
-    for hdp in a.hdp:
-        w = sph_deflection(hdp)
-        print(f"SPH plate (F2nd, linearised), H/dp = {hdp}: w_mid = {w:.4e} m ({100 * (w / W_THIN - 1):+.1f} %)", flush=True)
+    for hdp, clamp in ((n, c) for n in a.hdp for c in a.clamp):
+        w = sph_deflection(hdp, clamp)
+        print(f"SPH plate (F2nd, linearised, clamp {clamp}), H/dp = {hdp}: w_mid = {w:.4e} m ({100 * (w / W_THIN - 1):+.1f} %)", flush=True)
 
 
 if __name__ == "__main__":

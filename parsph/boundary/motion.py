@@ -51,6 +51,13 @@ period T (W = 0.05 s at T = 1.214 s: 0.3 %) and a wider rounding of the integrat
 The hold beyond the last sample is a slope change like any other: that data set ends at 4.986 s
 turning at 21.4 deg/s, and its last segment is 6.3 ms long, so A is -3400 deg/s^2 for 6.3 ms there
 unless smoothed (W = 0.05 s: -430 deg/s^2 for 0.05 s).
+
+Host and device. The laws (formulas, series) are evaluated on the host only: ``Motion.frame(t)``
+packs the motion at time t into FRAME_SIZE floats (centre, R, omega, alpha, d, d', d'', padded to
+3D; layout at FRAME_SIZE), and the per-row body ``rigid_one`` of ``build(jit)`` turns a reference
+position and that frame into x, v, a. ``Motion.apply`` runs the CPU build of that body; the CUDA
+backend compiles the same body for the device (parsph.cuda.kernels.k_rigid_motion) and passes the
+frame as kernel arguments, so one set of formulas serves both and only scalars cross to the device.
 """
 from __future__ import annotations
 
@@ -62,6 +69,7 @@ from typing import Sequence, Union
 
 import numpy as np
 
+from parsph.backend import CPU_JIT, SERIAL_JIT
 from parsph.expr import Expr, ExprError, compile_expr
 
 
@@ -296,6 +304,73 @@ def rotation_matrix(theta: float, axis=None) -> np.ndarray:
     return np.eye(3) + s * k + (1.0 - c) * (k @ k)
 
 
+# the frame (Motion.frame), each part padded to 3D: c [0:3], R row-major [3:12], omega [12:15],
+# alpha [15:18], d [18:21], d' [21:24], d'' [24:27]
+FRAME_SIZE = 27
+
+
+def build(jit):
+    """The per-row body of the rigid motion, compiled with ``jit`` (CPU: ``CPU_JIT``; CUDA: a device
+    function): ``rigid_one(X0, i, fr, x, v, a)`` writes row i of x, v, a from X0[i] and the frame
+    ``fr`` (``Motion.frame``), with r_i = sum_j R_ij (X0 - c)_j summed in the order j = 0, 1, 2:
+
+        x = (c + r) + d
+        2D: v = omega e_z x r + d',  a = (alpha e_z x r - omega^2 r) + d''      (e_z x r = (-r_1, r_0))
+        3D: v = omega x r + d',      a = (alpha x r + omega x (omega x r)) + d''
+    Dimension-generic through X0.shape[1]; 2D reads only the 2x2 block of R and the z components
+    of omega and alpha."""
+
+    @jit
+    def rigid_one(X0, i, fr, x, v, a):
+        if X0.shape[1] == 2:
+            q0 = X0[i, 0] - fr[0]
+            q1 = X0[i, 1] - fr[1]
+            r0 = fr[3] * q0 + fr[4] * q1
+            r1 = fr[6] * q0 + fr[7] * q1
+            x[i, 0] = fr[0] + r0 + fr[18]
+            x[i, 1] = fr[1] + r1 + fr[19]
+            w = fr[14]
+            al = fr[17]
+            ww = w * w
+            v[i, 0] = w * -r1 + fr[21]
+            v[i, 1] = w * r0 + fr[22]
+            a[i, 0] = al * -r1 - ww * r0 + fr[24]
+            a[i, 1] = al * r0 - ww * r1 + fr[25]
+            return
+        q0 = X0[i, 0] - fr[0]
+        q1 = X0[i, 1] - fr[1]
+        q2 = X0[i, 2] - fr[2]
+        r0 = fr[3] * q0 + fr[4] * q1 + fr[5] * q2
+        r1 = fr[6] * q0 + fr[7] * q1 + fr[8] * q2
+        r2 = fr[9] * q0 + fr[10] * q1 + fr[11] * q2
+        x[i, 0] = fr[0] + r0 + fr[18]
+        x[i, 1] = fr[1] + r1 + fr[19]
+        x[i, 2] = fr[2] + r2 + fr[20]
+        w0, w1, w2 = fr[12], fr[13], fr[14]
+        l0, l1, l2 = fr[15], fr[16], fr[17]
+        u0 = w1 * r2 - w2 * r1  # omega x r
+        u1 = w2 * r0 - w0 * r2
+        u2 = w0 * r1 - w1 * r0
+        v[i, 0] = u0 + fr[21]
+        v[i, 1] = u1 + fr[22]
+        v[i, 2] = u2 + fr[23]
+        a[i, 0] = (l1 * r2 - l2 * r1) + (w1 * u2 - w2 * u1) + fr[24]
+        a[i, 1] = (l2 * r0 - l0 * r2) + (w2 * u0 - w0 * u2) + fr[25]
+        a[i, 2] = (l0 * r1 - l1 * r0) + (w0 * u1 - w1 * u0) + fr[26]
+
+    return rigid_one
+
+
+rigid_one = build(CPU_JIT)
+
+
+@SERIAL_JIT
+def rigid_rows(X0, fr, x, v, a):
+    """rigid_one over every row of X0 (the CPU driver of ``Motion.apply``)."""
+    for i in range(X0.shape[0]):
+        rigid_one(X0, i, fr, x, v, a)
+
+
 class Motion:
     """Prescribed rigid motion of one wall group, built from plain parameters.
 
@@ -399,29 +474,40 @@ class Motion:
         n = self._n
         return Kinematics(rotation_matrix(th, n), om * n, al * n, z, z.copy(), z.copy(), float(th))
 
+    def frame(self, t: float) -> tuple:
+        """The motion at time t as FRAME_SIZE floats, the scalars the per-row body ``rigid_one``
+        needs: (c, R row-major, omega, alpha, d, d', d''), each padded to 3D (offsets at FRAME_SIZE;
+        2D: R in the upper-left 2x2 block, omega and alpha on the z component)."""
+        return self._frame(self.kinematics(t))
+
+    def _frame(self, k: Kinematics) -> tuple:
+        dim = self.dim
+
+        def pad(vec):
+            out = np.zeros(3)
+            out[:dim] = vec
+            return out
+
+        R = np.eye(3)
+        R[:dim, :dim] = k.R
+        w, al = (np.array([0.0, 0.0, k.omega]), np.array([0.0, 0.0, k.alpha])) if dim == 2 else (k.omega, k.alpha)
+        parts = (pad(self.center), R.ravel(), w, al, pad(k.d), pad(k.d_dot), pad(k.d_ddot))
+        return tuple(float(f) for f in np.concatenate(parts))
+
     def apply(self, X0, t: float, x_out, v_out=None, a_out=None) -> Kinematics:
         """Set positions, velocities and accelerations of the group from reference positions X0.
 
         X0 and the outputs are (n, dim) arrays (outputs written in place; v_out, a_out optional):
         x = c + R (X0 - c) + d, v = omega x r + d', a = alpha x r + omega x (omega x r) + d''
-        with r = R (X0 - c). Returns the kinematics used."""
-        X0 = np.asarray(X0, dtype=np.float64)
+        with r = R (X0 - c), by the per-row body ``rigid_one`` (``build``) from ``frame(t)``.
+        Returns the kinematics used."""
+        X0 = np.ascontiguousarray(X0, dtype=np.float64)
         if X0.ndim != 2 or X0.shape[1] != self.dim:
             raise MotionError(f"{self.name}: X0 must be (n, {self.dim}), got {X0.shape}")
         k = self.kinematics(t)
-        c = self.center
-        r = (X0 - c) @ k.R.T
-        x_out[...] = c + r + k.d
-        if v_out is None and a_out is None:
-            return k
-        if self.dim == 2:
-            perp = np.stack([-r[:, 1], r[:, 0]], axis=1)  # e_z x r
-            v = k.omega * perp + k.d_dot
-            a = k.alpha * perp - (k.omega * k.omega) * r + k.d_ddot
-        else:
-            w_r = np.cross(k.omega, r)
-            v = w_r + k.d_dot
-            a = np.cross(k.alpha, r) + np.cross(k.omega, w_r) + k.d_ddot
+        x, v, a = np.empty_like(X0), np.empty_like(X0), np.empty_like(X0)
+        rigid_rows(X0, self._frame(k), x, v, a)
+        x_out[...] = x
         if v_out is not None:
             v_out[...] = v
         if a_out is not None:

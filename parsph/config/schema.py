@@ -195,6 +195,12 @@ class Structure:
     hi: tuple[float, ...] = param(required=True, example=(0.2, 0.02), unit="m", help="upper corner of the lattice block")
     material: Material = param(factory=Material, help="material")
     clamps: tuple[Region, ...] = param((), help="regions whose particles are held fixed (e.g. a plate root in its base)")
+    clamp_nodes: Literal["fill", "face"] = param("fill", help="fill: the lattice particles inside a clamp box are held "
+                                                 "fixed; face: one layer of fixed nodes on the clamp face instead "
+                                                 "(u = 0 where it holds; about half the clamp error of fill on a "
+                                                 "cantilever, see parsph.particles.generate.structure_points). "
+                                                 "face needs each clamp to cut the block with one face on a cell "
+                                                 "boundary of the lattice")
     initial_velocity: InitialVelocity = param(factory=InitialVelocity, help="initial velocity field")
     preset: Literal["enhanced", "original"] = param("enhanced", help="enhanced: F2nd + DHGC + RS (Zhan, Luo & Khayyer "
                                                      "2025); original: F1st, no hourglass control, no RS. "
@@ -383,8 +389,18 @@ class Case:
                                  f"along axis {d} at dp = {dp:g}; Total Lagrangian SPH needs at least 2 (one layer "
                                  f"makes its correction matrix singular): use particles.dp <= "
                                  f"{(b.hi[d] - b.lo[d]) / 2:g}"))
-            for c, r in enumerate(b.clamps):
-                errs += [(f"structures[{k}].clamps[{c}].{p}", m) for p, m in _box_errors(r.lo, r.hi, dim)]
+            clamp_errs = [(f"structures[{k}].clamps[{c}].{p}", m)
+                          for c, r in enumerate(b.clamps) for p, m in _box_errors(r.lo, r.hi, dim)]
+            errs += clamp_errs
+            if b.clamp_nodes == "face" and not box and not clamp_errs:
+                from parsph.particles import generate  # numpy-only module, imported where needed
+
+                if not b.clamps:
+                    errs.append((f"structures[{k}].clamp_nodes", "face needs at least one clamp"))
+                try:
+                    generate.clamp_faces(b.lo, b.hi, b.clamps, dp)
+                except ValueError as e:
+                    errs.append((f"structures[{k}].{str(e).split(':')[0]}", str(e).split(": ", 1)[1]))
             iv = b.initial_velocity
             if iv.kind == "uniform":
                 errs += _vec_errors(f"structures[{k}].initial_velocity.value", iv.value, dim)

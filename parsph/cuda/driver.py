@@ -19,17 +19,30 @@ its store to the device and then runs ``advance()`` steps that are, call for cal
   * predictor-corrector (stepping.integrator) and, when sub-cycling, the structure sub-steps with
     vbar and aw at the end of the fluid step.
 Only scalars cross to the host during a step (reduced maxima, the neighbour-list length at a
-rebuild). ``download(sim)`` writes the state back into ``sim`` (store, clock, neighbour and cell
-lists, structure data), after which the CPU can write output, check health or go on stepping.
+rebuild), and only scalars to the device (a moving wall group's frame), except at the removal of
+a wall group (below). ``download(sim)`` writes the state back into ``sim`` (store, clock,
+neighbour and cell lists, structure data), after which the CPU can write output, check health or
+go on stepping.
 
 The pair reference table of the structures (solid.pairs.build_table) is built on the host by the
 Simulation and uploaded once: on one rank it never changes (the gid set of a body is constant).
 
-Not on the device (the stepper refuses such cases with NotImplementedError): prescribed wall
-motion and removal of wall groups (walls.motions: the motion laws are host-side formulas; they
-would need a device evaluation of the expression tree or a per-step upload of the moving rows),
-more than one rank (see "Halo exchange" below), and diagnostics/health/snapshots, which the
-caller does on the CPU after ``download``.
+Prescribed wall motion (walls.motions) runs on the device at the CPU's points and times
+(Simulation._apply_motions): after the predictor at t + dt/2, after the corrector at t + dt, and
+after every neighbour-list build at the time of the pose last applied (t + dt/2 for a build
+between predictor and corrector), as on the CPU. The laws (formulas,
+CSV series) are evaluated on the host as one frame per group (``Motion.frame``: centre, R, omega,
+alpha, d, d', d'' at that time) and passed to ``kernels.k_rigid_motion`` as scalars, which sets
+x, v, aw of the rows whose gid is in the group's range from the reference positions X (uploaded
+with the store when motions exist) with the per-row body the CPU's ``Motion.apply`` runs.
+Removal of an expired group (``until``, a lifted gate) is a rare event and goes through the host:
+at the start of the step where the CPU removes it, ``download``, the CPU's
+``Simulation.ensure_neighbours(step_start=True)`` (removal, list build, motions at t), then
+``upload``, which builds the device list from the new xb (no displacement check).
+
+Not on the device (the stepper refuses such cases with NotImplementedError): thin plates, more
+than one rank (see "Halo exchange" below), and diagnostics/health/snapshots, which the caller
+does on the CPU after ``download``.
 
 Halo exchange (design for several ranks, one GPU per rank; not wired yet). The CPU Halo
 (parallel.exchange) sends, per neighbour rank, the rows of the owned particles within r_list of
@@ -63,6 +76,7 @@ BASE_FIELDS = ("gid", "ptype", "x", "v", "rho", "p", "vw", "a", "drho", "m", "mf
                "x0", "v0", "rho0", "inner")
 FSI_FIELDS = ("afsi", "vbar")
 DIV_FIELDS = ("divu", "psi", "psi0", "dpsi", "pvem", "surface")
+MOTION_FIELDS = ("X",)  # the moving walls' reference positions
 
 
 @K.KERNEL_JIT
@@ -175,8 +189,6 @@ class DeviceStepper:
         if getattr(sim, "thin", None):
             raise NotImplementedError("thin plates (parsph.fsi.thin: plate geometry and list culling run on the host) "
                                       "are not available on the CUDA backend yet; set structures[k].thin: false")
-        if sim.motions:
-            raise NotImplementedError("walls.motions (prescribed wall motion) is not available on the CUDA backend yet")
         self.sim = sim
         self.reorder = reorder
         self.dim = sim.dim
@@ -195,6 +207,8 @@ class DeviceStepper:
             names += FSI_FIELDS
         if sim.case.fluid.vem or sim.case.fluid.hpdc:
             names += DIV_FIELDS
+        if sim.motions:
+            names += MOTION_FIELDS
         return names
 
     def upload(self) -> None:
@@ -298,12 +312,31 @@ class DeviceStepper:
         self.cells.build_list(d["xb"], d["ptype"], n)
         self.builds += 1
 
-    def ensure_neighbours(self) -> None:
+    def ensure_neighbours(self, step_start: bool = False) -> None:
+        """Simulation.ensure_neighbours: a build when a particle moved more than skin*h, then the
+        motions at t; at a step start where a wall group expires, the CPU's removal (module
+        docstring)."""
+        sim = self.sim
+        if step_start and sim._motions_due_removal():
+            self.download(sim)
+            sim.ensure_neighbours(step_start=True)
+            self.upload()
+            return
         d, n = self.d, self.n
         K.launch(K.k_displacement2, n, d["x"], d["xb"], n, self.scr1)
         disp = device_max(self.scr1, n) ** 0.5
-        if disp > self.sim.skin_limit:
+        if disp > sim.skin_limit:
             self._build()
+            self.apply_motions(sim._motion_t)  # the pose last applied, as Simulation.ensure_neighbours
+
+    # ------------------------------------------------------------------ moving walls
+    def apply_motions(self, t: float) -> None:
+        """Simulation._apply_motions on the device: each group's frame at t, as scalars."""
+        self.sim._motion_t = t
+        d, n = self.d, self.n
+        for motion, lo, hi, removed in self.sim.motions:
+            if not removed:
+                K.launch(K.k_rigid_motion, n, d["gid"], d["X"], lo, hi, motion.frame(t), n, d["x"], d["v"], d["aw"])
 
     # ------------------------------------------------------------------ rates
     def fluid_rates(self) -> None:
@@ -442,8 +475,8 @@ class DeviceStepper:
         sim = self.sim
         if sim.subcycle:
             return self._advance_multirate()
+        self.ensure_neighbours(step_start=True)
         d, n = self.d, self.n
-        self.ensure_neighbours()
         self.rates(push_history=True)
         dt = self.fluid_dt()
         if sim.bodies:
@@ -457,11 +490,13 @@ class DeviceStepper:
         K.launch(K.k_predict, n, d["x"], d["v"], d["rho"], d["x0"], d["v0"], d["rho0"], d["a"], d["drho"],
                  d["ptype"], d["fixed"], n, hdt, K.BOTH)
         self._stage(1, dt)
+        self.apply_motions(sim.t + hdt)
         self.ensure_neighbours()
         self.rates()
         K.launch(K.k_correct, n, d["x"], d["v"], d["rho"], d["x0"], d["v0"], d["rho0"], d["a"], d["drho"],
                  d["ptype"], d["fixed"], n, dt, hdt, K.BOTH)
         self._stage(2, dt)
+        self.apply_motions(sim.t + dt)
         if sim.bodies and sim.has_fluid and dt > 0 and sim.case.fsi.structure_acceleration:
             for db in self.bodies:
                 K.launch(K.k_rows_accel, db.n, d["v"], d["v0"], db.idx, dt, d["aw"], db.n)
@@ -470,8 +505,8 @@ class DeviceStepper:
 
     def _advance_multirate(self) -> None:
         sim, c = self.sim, self.sim.case
+        self.ensure_neighbours(step_start=True)
         d, n = self.d, self.n
-        self.ensure_neighbours()
         self.fluid_rates()
         dt = sim._clip_dt(self.fluid_dt())
         sim.dt = dt
@@ -482,11 +517,13 @@ class DeviceStepper:
         K.launch(K.k_predict, n, d["x"], d["v"], d["rho"], d["x0"], d["v0"], d["rho0"], d["a"], d["drho"],
                  d["ptype"], d["fixed"], n, hdt, F)
         self._stage(1, dt)
+        self.apply_motions(sim.t + hdt)
         self.ensure_neighbours()
         self.fluid_rates()
         K.launch(K.k_correct, n, d["x"], d["v"], d["rho"], d["x0"], d["v0"], d["rho0"], d["a"], d["drho"],
                  d["ptype"], d["fixed"], n, dt, hdt, F)
         self._stage(2, dt)
+        self.apply_motions(sim.t + dt)
         if self.bodies:
             for db in self.bodies:
                 K.launch(K.k_gather_vec, db.n, d["x"], db.idx, db.xs0, db.n)

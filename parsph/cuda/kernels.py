@@ -11,6 +11,7 @@ Device bodies (source module -> device functions):
   sph.smoothing      w, f
   fluid.eos          pressure, density
   boundary.walls     extrapolate_one                      (Adami wall/structure extrapolation)
+  boundary.motion    rigid_one                            (prescribed wall motion, from Motion.frame)
   fluid.wcsph        boundary_pair, thin_boundary, fluid_rates_one
   fluid.divergence   velocity/position divergence, inner_from_surface, VEM, HPDC
   fsi.coupling       structure_force_one
@@ -50,7 +51,7 @@ import math
 
 from numba import cuda
 
-from parsph.boundary import walls
+from parsph.boundary import motion, walls
 from parsph.fluid import divergence, eos, wcsph
 from parsph.fsi import coupling
 from parsph.particles.fields import FLUID, SOLID, WALL
@@ -134,6 +135,7 @@ KERNEL_JIT = cuda.jit(fastmath=False)
 w, f = smoothing.build(DEVICE_JIT)
 pressure, density = eos.build(DEVICE_JIT)
 extrapolate_one = walls.build(DEVICE_JIT, w)
+rigid_one = motion.build(DEVICE_JIT)
 pair_suction, boundary_pair, thin_boundary, fluid_rates_one = wcsph.build(DEVICE_JIT, f)
 div_bodies = divergence.build(DEVICE_JIT, w, f)
 structure_force_one = coupling.build(DEVICE_JIT, f, pair_suction, boundary_pair, thin_boundary)
@@ -167,6 +169,16 @@ def k_eos(rho, p, ptype, n, c2, rho0):
     i = cuda.grid(1)
     if i < n and ptype[i] == FLUID:
         p[i] = pressure(rho[i], c2, rho0)
+
+
+@KERNEL_JIT
+def k_rigid_motion(gid, X, lo, hi, frame, n, x, v, aw):
+    """as Simulation._apply_motions for one group: x, v, aw of the rows with lo <= gid < hi
+    (selected by gid: the device keeps rows in its own order) from X and the group's
+    ``Motion.frame(t)`` (FRAME_SIZE floats, passed by value)."""
+    i = cuda.grid(1)
+    if i < n and gid[i] >= lo and gid[i] < hi:
+        rigid_one(X, i, frame, x, v, aw)
 
 
 @KERNEL_JIT

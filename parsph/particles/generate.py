@@ -46,11 +46,70 @@ def lattice(lo, hi, dp) -> np.ndarray:
 
 
 def clamped(x, clamps) -> np.ndarray:
-    """Mask of the points x (n, dim) inside any of the clamp regions (closed boxes lo..hi)."""
+    """Mask of the points x (n, dim) inside any of the clamp regions (closed boxes lo..hi; face nodes
+    of ``clamp_nodes: face`` lie on the boundary and count as inside)."""
     fixed = np.zeros(len(x), bool)
     for r in clamps:
         fixed |= np.all((x >= np.asarray(r.lo)) & (x <= np.asarray(r.hi)), axis=1)
     return fixed
+
+
+def clamp_faces(lo, hi, clamps, dp) -> list[tuple[int, float, int]]:
+    """The interface planes of ``clamp_nodes: face``: per clamp box, the one box face that cuts the
+    structure block [lo, hi] (strictly inside it along its axis), as (axis, coordinate, side) with
+    side +1 when the free part lies at larger coordinates. Raises ValueError (the message names the
+    clamp) when a clamp has no such face or several (a corner clamp), or when the face is not a
+    cell boundary of the block's lattice (lo + k dp): the first free layer must sit dp/2 from it."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    out = []
+    for c, r in enumerate(clamps):
+        rlo, rhi = np.asarray(r.lo, float), np.asarray(r.hi, float)
+        faces = []
+        for d in range(lo.size):
+            for value, side in ((rhi[d], +1), (rlo[d], -1)):
+                if lo[d] + 1e-9 < value < hi[d] - 1e-9:
+                    faces.append((d, float(value), side))
+        if len(faces) != 1:
+            raise ValueError(f"clamps[{c}]: clamp_nodes: face needs exactly one face of the clamp box inside the "
+                             f"structure block (the plane between clamped and free part); this clamp has "
+                             f"{len(faces)}" + (" (a corner clamp)" if faces else " (it covers the block or misses it)"))
+        d, value, _ = faces[0]
+        k = (value - lo[d]) / dp
+        if abs(k - round(k)) > 1e-6:
+            raise ValueError(f"clamps[{c}]: with clamp_nodes: face the clamp face at coordinate {value:g} (axis {d}) "
+                             f"must be a cell boundary of the structure's lattice, lo + k dp = {lo[d]:g} + k * {dp:g}")
+        out.append(faces[0])
+    return out
+
+
+def structure_points(spec, dp: float) -> np.ndarray:
+    """Positions of a structure block's particles, in gid order.
+
+    clamp_nodes: fill (default) -- the cell-centre lattice of [lo, hi]; particles inside a clamp box
+    are held fixed (a plate root in its base, VALIDATION.md case 2).
+    clamp_nodes: face -- the lattice outside the clamp boxes, plus one layer of fixed nodes ON each
+    clamp face (the clamped layer next to the free part moved by dp/2 onto the face; deeper clamped
+    particles are left out). The condition u = 0 then acts where it holds, at the face: the free
+    cells tile the free part exactly and the fits of the particles next to the clamp see the
+    boundary value at distance dp/2 instead of a zero field over a root 2h deep, whose jump in
+    curvature at the face they smear (the root rotation that makes the plain clamp soft). The face
+    nodes keep V0 = dp^dim and their strain energy, so the TLSPH equations are unchanged and stay
+    variational (symmetric stiffness). Measured with cases/reference/cantilever_sph_modal.py and
+    hydrostatic_plate_static.py: see the case-2 header; still first order in dp, with about half
+    the plain clamp's error."""
+    x = lattice(spec.lo, spec.hi, dp)
+    if getattr(spec, "clamp_nodes", "fill") != "face" or not spec.clamps:
+        return x
+    faces = clamp_faces(spec.lo, spec.hi, spec.clamps, dp)
+    keep = ~clamped(x, spec.clamps)
+    nodes = []
+    for r, (d, value, side) in zip(spec.clamps, faces):
+        inside = np.all((x >= np.asarray(r.lo)) & (x <= np.asarray(r.hi)), axis=1)
+        layer = inside & (np.abs(x[:, d] - (value - side * 0.5 * dp)) < 0.25 * dp)
+        y = x[layer].copy()
+        y[:, d] = value
+        nodes.append(y)
+    return np.concatenate([x[keep]] + nodes)
 
 
 def tank_walls(lo, hi, dp, layers: int, open_top: bool, up_axis: int) -> np.ndarray:

@@ -187,8 +187,12 @@ def test_structure_two_ranks_bitwise(tmp_path):
     assert r1.returncode == 0, r1.stderr
     r2 = run(tmp_path / "two", 2)
     assert r2.returncode == 0, r2.stderr
-    m = re.search(r"cuts \[([-0-9.e]+)\], owned per rank \[(\d+), (\d+)\]", r2.stdout)
+    m = re.search(r"cuts \[([-0-9.e]+)\], owned per rank \[(\d+), (\d+)\], \d+ rebalance\(s\), (\d+) migration", r2.stdout)
     assert m and -0.06 < float(m.group(1)) < 0.2 and int(m.group(2)) > 0 and int(m.group(3)) > 0, r2.stdout
+    # a plate particle crosses the cut at a list build between predictor and corrector (step 1039,
+    # face clamp): the corrector must then update the new owned rows (it used the step start's
+    # count, which left the arriving particle at its predicted state: 6e-6 m off, 2026-12-14)
+    assert int(m.group(4)) >= 1, r2.stdout
     _, ca, sa = read_state(str(newest(tmp_path / "one")))
     _, cb, sb = read_state(str(newest(tmp_path / "two")))
     assert ca["step"] == cb["step"] >= 200

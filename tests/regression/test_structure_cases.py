@@ -37,8 +37,7 @@ def test_cantilever_ci_tier_first_peak(cantilever):
     assert c["passed"], f"{c['value']} ({c['detail']})"
 
 
-@pytest.mark.xfail(strict=True, reason="measured at H/dp = 10 over 1 s: period 0.2621 s, +3.15 % against thin-plate "
-                   "theory (tolerance 3 %); see the note on the structure issue")
 def test_cantilever_ci_tier_period(cantilever):
+    """Face clamp, H/dp = 10: +1.46 % over 1 s (the filled root, clamp_nodes: fill: +3.15 %, fails)."""
     c = cantilever["period within 3 % of 0.2541 s"]
     assert c["passed"], f"{c['value']} ({c['detail']})"

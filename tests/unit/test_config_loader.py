@@ -7,6 +7,7 @@ import pickle
 from dataclasses import dataclass
 from typing import Literal, Optional
 
+import numpy as np
 import pytest
 import yaml
 
@@ -407,3 +408,47 @@ def test_case_gravity_default_follows_dim():
     assert from_mapping(Case, {"case": {"name": "g"}, "particles": {"dp": 0.1}, "fluid": {"u_ref": 2.0},
                                "fluid_blocks": [{"lo": [0, 0, 0], "hi": [1, 1, 1]}], "time": {"end": 1.0}},
                         overrides=["dim=3"]).gravity == (0.0, 0.0, -9.81)
+
+
+def _plate_case(tmp_path, clamp_hi_x, extra=""):
+    p = tmp_path / "plate.yaml"
+    p.write_text(f"""
+case: {{name: face_clamp}}
+dim: 2
+gravity: [0.0, 0.0]
+particles: {{dp: 0.004}}
+structures:
+  - name: plate
+    lo: [-0.02, -0.01]
+    hi: [0.1, 0.01]
+    material: {{model: saint_venant_kirchhoff, rho0: 1000.0, E: 2.0e6, nu: 0.3975}}
+    clamp_nodes: face
+    clamps:
+      - {{lo: [-0.03, -0.02], hi: [{clamp_hi_x}, 0.02]}}
+{extra}
+time: {{end: 0.001}}
+""")
+    return p
+
+
+def test_face_clamp_puts_one_fixed_node_layer_on_the_clamp_face(tmp_path):
+    from parsph.config.schema import Case
+    from parsph.simulation import generate_particles
+
+    case = load_case(str(_plate_case(tmp_path, 0.0)), Case)
+    data, _ = generate_particles(case)
+    x, fixed = data["x"], data["fixed"].astype(bool)
+    assert fixed.sum() == 5  # H/dp = 5 nodes, all on x = 0; nothing deeper
+    assert np.allclose(x[fixed, 0], 0.0)
+    assert np.allclose(np.sort(x[fixed, 1]), -0.01 + 0.004 * (np.arange(5) + 0.5))
+    assert (x[~fixed, 0] > 0).all() and (~fixed).sum() == 25 * 5  # the free lattice is unchanged
+    assert np.allclose(data["V0"][fixed], 0.004 ** 2)
+
+
+@pytest.mark.parametrize("hi_x, words", [(0.001, "cell boundary"), (0.2, "exactly one face")])
+def test_face_clamp_geometry_errors_are_config_errors(tmp_path, hi_x, words):
+    from parsph.config.schema import Case
+
+    with pytest.raises(ConfigError) as e:
+        load_case(str(_plate_case(tmp_path, hi_x)), Case)
+    assert words in str(e.value) and "structures[0].clamps[0]" in str(e.value)

@@ -9,6 +9,9 @@ as a script with the variable set), which prints one JSON report, and the tests 
   * the cell list and CSR neighbour list built on the device equal the CPU's exactly;
   * the device stepper equals the CPU Simulation after a few steps (positions relative 1e-12),
     single-rate and sub-cycled, with neighbour-list rebuilds (skin 0: a rebuild at every check);
+  * prescribed wall motion (walls.motions) on the device: a rolling tank (rotation) and a lifted
+    gate (translation) removed mid-run equal the CPU after 10 and 9 steps, and differ from the
+    CPU run with the motions switched off (so the comparison can fail);
   * every kernel launched there also compiles for the real CUDA target (PTX for sm_90 through
     NVVM, no GPU needed) without FMA contraction: a second subprocess, without the simulator,
     skipped where NVVM/NVRTC are not installed.
@@ -51,6 +54,44 @@ structures:
 time: {end: 1.0}
 """
 
+# walls.motions: a closed tank rolling about its bottom centre (rotation; in its 10 steps list
+# builds after the predictor of step 5 and at the start of step 10) and a lifted gate
+# (translation) removed after 0.0015 s, at the start of step 7 of 9
+CASE_TANK = """
+case: {name: cuda_rolling_tank, description: small closed 2D tank rolling about its bottom centre}
+dim: 2
+particles: {dp: 0.02, h_over_dp: 1.3, skin: 0.05}
+fluid: {u_ref: 1.5}
+fluid_blocks:
+  - {name: oil, lo: [0.0, 0.0], hi: [0.3, 0.08]}
+walls:
+  tanks:
+    - {name: tank, lo: [0.0, 0.0], hi: [0.3, 0.2], open_top: false}
+  motions:
+    - {group: tank, kind: rotation, angle: "5 * sin(2 * pi * t / 0.2)", unit: deg, center: [0.15, 0.0]}
+domain: {lo: [-0.2, -0.2], hi: [0.5, 0.4]}
+time: {end: 1.0}
+"""
+
+CASE_GATE = """
+case: {name: cuda_gate, description: small 2D dam break through a lifted gate that is removed}
+dim: 2
+particles: {dp: 0.02, h_over_dp: 1.3}
+fluid: {u_ref: 2.0}
+fluid_blocks:
+  - {name: water, lo: [0.0, 0.0], hi: [0.1, 0.2]}
+walls:
+  tanks:
+    - {name: tank, lo: [0.0, 0.0], hi: [0.4, 0.3]}
+  boxes:
+    - {name: gate, lo: [0.1, 0.0], hi: [0.14, 0.25]}
+  motions:
+    - {group: gate, kind: translation, displacement: ["0", "-285.115 * t**3 + 72.305 * t**2 + 0.1463 * t"],
+       until: 0.0015}
+domain: {lo: [-0.1, -0.1], hi: [0.5, 0.6]}
+time: {end: 1.0}
+"""
+
 
 # ====================================================================== the checks (subprocess)
 def _rel(a, b) -> float:
@@ -77,12 +118,13 @@ def _sim(yaml_path, sets):
 
 
 def _case_files(tmp):
-    p3 = Path(tmp) / "cuda_3d.yaml"
-    p3.write_text(CASE_3D)
-    return {
-        "2d": (CASES / "fsi_smoke_2d.yaml", ["particles.dp=0.02", "structures[0].thin=false"]),
-        "3d": (p3, []),
-    }
+    files = {}
+    for key, text in (("3d", CASE_3D), ("tank", CASE_TANK), ("gate", CASE_GATE)):
+        path = Path(tmp) / f"cuda_{key}.yaml"
+        path.write_text(text)
+        files[key] = (path, [])
+    files["2d"] = (CASES / "fsi_smoke_2d.yaml", ["particles.dp=0.02", "structures[0].thin=false"])
+    return files
 
 
 def kernel_checks(yaml_path, sets) -> dict:
@@ -305,6 +347,25 @@ def kernel_checks(yaml_path, sets) -> dict:
     K.launch(K.k_correct_rows, len(rows), *devs, up(s.a), up(s.fixed), R_, 1e-4, 0.5 * 1e-4, len(rows))
     out["integrator"] = max(rel, max(_rel(d.copy_to_host(), a) for d, a in zip(devs, arrs)))
 
+    # prescribed rigid motion (Motion.apply against k_rigid_motion), rows chosen by a gid range;
+    # a rotation exercises R, omega and alpha (the translation rates are plain additions)
+    from parsph.boundary.motion import Motion
+
+    rot = Motion("rotation", dim, angle="0.3 * sin(7 * t) + 0.5 * t**2", center=s.x[0] + 0.01,
+                 axis=(1.0, 2.0, 2.0) if dim == 3 else None)
+    lo, hi = int(s.gid.min()) + 5, int(s.gid.max()) - 5
+    rows = np.flatnonzero((s.gid >= lo) & (s.gid < hi))
+    Xr = s.x + 0.1 * rng.standard_normal((s.n, dim))
+    fields = [rng.standard_normal((s.n, dim)) for _ in range(3)]  # x, v, aw: untouched outside the range
+    cpu = [f.copy() for f in fields]
+    moved = [np.empty((rows.size, dim)) for _ in range(3)]
+    rot.apply(Xr[rows], 0.37, *moved)
+    for f, m in zip(cpu, moved):
+        f[rows] = m
+    devs = [up(f) for f in fields]
+    K.launch(K.k_rigid_motion, s.n, up(s.gid), up(Xr), lo, hi, rot.frame(0.37), s.n, *devs)
+    out["rigid_motion"] = max(_rel(d.copy_to_host(), c) for d, c in zip(devs, cpu))
+
     # time-step reductions
     from parsph.cuda.driver import device_max
 
@@ -322,9 +383,16 @@ def stepper_check(yaml_path, sets, steps) -> dict:
     cpu = _sim(yaml_path, sets)
     gpu = _sim(yaml_path, sets)
     st = DeviceStepper.from_simulation(gpu)
+    n0 = cpu.store.n
+    frozen = None
+    if cpu.motions:  # the same run with the walls held at their t = 0 pose (and no removal)
+        frozen = _sim(yaml_path, sets)
+        frozen.motions = []
     for _ in range(steps):
         cpu.advance()
         st.advance()
+        if frozen is not None:
+            frozen.advance()
     st.download(gpu)
     assert np.array_equal(cpu.store.gid, gpu.store.gid), "memory order differs"
     out = {f: _rel(gpu.store.arrays[f], cpu.store.arrays[f]) for f in ("x", "v", "rho", "p", "a")}
@@ -336,7 +404,19 @@ def stepper_check(yaml_path, sets, steps) -> dict:
     out["bitwise_x"] = bool(np.array_equal(gpu.store.x, cpu.store.x))
     out["n"] = int(cpu.store.n)
     out["builds"] = int(cpu.builds)
+    if frozen is not None:
+        out["removed"] = [n0 - int(cpu.store.n), n0 - int(gpu.store.n)]
+        out["x_without_motion"] = _rel(_fluid_by_gid(frozen, "x"), _fluid_by_gid(cpu, "x"))
     return out
+
+
+def _fluid_by_gid(sim, field):
+    """``field`` of the fluid rows in gid order."""
+    from parsph.particles.fields import FLUID
+
+    s = sim.store
+    rows = np.flatnonzero(s.ptype[: s.n_owned] == FLUID)
+    return s.arrays[field][rows[np.argsort(s.gid[rows])]]
 
 
 STEPPER_RUNS = {
@@ -346,6 +426,10 @@ STEPPER_RUNS = {
                                               "structures[0].hourglass.kind=dynamic"], 2),
     "fsi_2d_single_rate": ("2d", ["fsi.subcycling=false"], 2),
     "fsi_3d_subcycled": ("3d", ["particles.skin=0.0"], 2),
+}
+MOTION_RUNS = {
+    "rolling_tank_2d": ("tank", [], 10),
+    "gate_removed_2d": ("gate", [], 9),
 }
 
 
@@ -451,7 +535,7 @@ def main(path_out):
             except Exception as e:  # reported, the tests fail with the message
                 res["kernels"][key] = {"error": f"{type(e).__name__}: {e}"}
             res["seconds"][f"kernels_{key}"] = time.perf_counter() - t0
-        for name, (key, extra, steps) in STEPPER_RUNS.items():
+        for name, (key, extra, steps) in {**STEPPER_RUNS, **MOTION_RUNS}.items():
             t0 = time.perf_counter()
             yaml_path, sets = files[key]
             try:
@@ -484,12 +568,12 @@ if __name__ != "__main__":
         assert "error" not in res, res.get("error")
         expected = {"neighbour_list", "cells_order", "eos", "walls", "velocity_divergence", "inner_set", "fluid_rates",
                     "vem_pressure", "vem_acceleration", "hpdc_acceleration", "hpdc_rate", "structure_force",
-                    "pairs_first_second", "dhgc", "hourglass_rs", "integrator", "fluid_extremes"}
+                    "pairs_first_second", "dhgc", "hourglass_rs", "integrator", "fluid_extremes", "rigid_motion"}
         assert expected <= set(res), sorted(expected - set(res))
         bad = {k: v for k, v in res.items() if not v <= TOL}
         assert not bad, f"device kernels differ from the CPU ({dim}): {bad}"
 
-    @pytest.mark.parametrize("name", list(STEPPER_RUNS))
+    @pytest.mark.parametrize("name", list(STEPPER_RUNS) + list(MOTION_RUNS))
     def test_device_stepper_equals_cpu(report, name):
         res = report["stepper"][name]
         assert "error" not in res, res.get("error")
@@ -499,6 +583,18 @@ if __name__ != "__main__":
         for k in ("afsi", "F", "pk1", "alpha"):
             if k in res:
                 assert res[k] <= TOL, f"{name}: {k} differs by {res[k]:.3e}"
+
+    @pytest.mark.parametrize("name", list(MOTION_RUNS))
+    def test_device_wall_motion_is_the_cpu_motion(report, name):
+        """walls.motions on the device (test_device_stepper_equals_cpu compares the fields): the
+        moving walls change the fluid far beyond the tolerance (the CPU run with the motions off
+        differs), and the gate is removed, on both backends, within the run."""
+        res = report["stepper"][name]
+        assert "error" not in res, res.get("error")
+        assert res["x_without_motion"] > 1e6 * TOL, res
+        removed = res["removed"]
+        assert removed[0] == removed[1], f"{name}: {removed[0]} removed on the CPU, {removed[1]} on the device"
+        assert (removed[0] > 0) == (name == "gate_removed_2d"), res  # the gate's until falls inside its run
 
     # kernels whose PTX may contain fma.rn.f64 from libdevice itself (math.log of the neo-Hookean
     # stress is implemented with fused multiply-adds inside __nv_log): not a contraction of ours

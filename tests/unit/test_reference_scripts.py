@@ -39,3 +39,32 @@ def test_linearised_sph_cantilever_is_variational_and_longer_than_the_continuum(
     share = np.abs(vec.T @ md.bending_shape(dp))
     T = 2 * math.pi / math.sqrt(lam[np.argmax(share)])
     assert share.max() > 0.9 and md.T_CONTINUUM < T < 1.15 * md.T_CONTINUUM  # +7.7 % measured (the clamp)
+
+
+def _modal_period(md, dp, clamp):
+    K = md.stiffness(dp, "f2nd", 0.0, clamp)
+    assert np.abs(K - K.T).max() < 1e-6 * np.abs(K).max()  # variational with either clamp
+    lam, vec = np.linalg.eigh(0.5 * (K + K.T))
+    assert lam.min() > 0.0  # no zero-energy or unstable mode
+    share = np.abs(vec.T @ md.bending_shape(dp, clamp))
+    assert share.max() > 0.9
+    return 2 * math.pi / math.sqrt(lam[np.argmax(share)])
+
+
+def test_face_clamp_halves_the_cantilever_clamp_error_and_stays_variational():
+    """clamp_nodes: face (u = 0 on nodes at x = 0) against the filled root, H/dp = 5. Measured:
+    +7.70 % (fill) and +4.20 % (face) vs the plane-strain continuum."""
+    md = script("cantilever_sph_modal")
+    dp = md.H / 5
+    fill, face = (_modal_period(md, dp, c) / md.T_CONTINUUM - 1 for c in ("fill", "face"))
+    assert 0.0 < face < 0.65 * fill
+
+
+def test_face_clamp_brings_the_clamped_plate_closer_to_the_continuum():
+    """Case 4's plate, statically, H/dp = 4: thin plate -6.86e-5 m; continuum +2.8 %; measured SPH
+    +26.4 % (fill) and +16.0 % (face). Both stay softer than the continuum (first order in dp)."""
+    st = script("hydrostatic_plate_static")
+    cont = st.fe_deflection(40, 2) / st.W_THIN
+    fill, face = (st.sph_deflection(4, c) / st.W_THIN for c in ("fill", "face"))
+    assert cont < face < fill
+    assert face - cont < 0.7 * (fill - cont)

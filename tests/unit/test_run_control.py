@@ -138,3 +138,35 @@ def test_restart_from_a_checkpoint_without_wall_reference_positions(tmp_path):
         del f["sets/wall/X"]
     assert run_parsph(case, "--out", part, "--quiet", "--restart", "auto") == 0
     assert_same_state(newest(full), newest(part))
+
+
+def test_a_list_build_between_predictor_and_corrector_keeps_the_walls_mid_step_pose(tmp_path):
+    """The corrector's rates must see a moving wall at t + dt/2 (where the predictor put it), also
+    when the displacement check rebuilds the neighbour list in between: the build re-applies the
+    pose last applied (it used the step's start time t before 2026-12-14, moving the tank back by
+    half a step for those rates)."""
+    from parsph.config.load import load_case
+    from parsph.config.schema import Case
+    from parsph.particles.fields import WALL
+    from parsph.simulation import Simulation
+
+    path = tmp_path / "rolling_tank.yaml"
+    path.write_text(ROLLING_TANK)
+    sim = Simulation(load_case(path, Case), str(tmp_path / "out"))
+    for _ in range(3):
+        sim.advance()
+    s = sim.store
+    t_mid = sim.t + 0.5 * sim.dt
+    sim._apply_motions(t_mid)  # as the predictor does
+    expected = s.x[s.ptype == WALL].copy()
+    sim.skin_limit = -1.0  # force the build the displacement check would trigger
+    builds = sim.builds
+    sim.ensure_neighbours()
+    assert sim.builds == builds + 1
+    walls = s.ptype == WALL
+    order = np.argsort(s.gid[walls])
+    motion, lo, hi, _ = sim.motions[0]
+    x = np.empty((hi - lo, 2))
+    motion.apply(s.X[walls][order], t_mid, x)
+    assert np.array_equal(s.x[walls][order], x)
+    assert np.abs(np.sort(expected, axis=0) - np.sort(s.x[walls], axis=0)).max() < 1e-12

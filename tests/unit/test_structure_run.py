@@ -48,14 +48,17 @@ def test_structure_restart_is_bitwise(tmp_path):
     assert (full / "diagnostics.csv").read_text() == (part / "diagnostics.csv").read_text()
 
 
-def test_clamped_root_stays_and_tip_moves(tmp_path):
+@pytest.mark.parametrize("clamp, n_fixed", [("fill", 12 * 4), ("face", 4)])
+def test_clamped_root_stays_and_tip_moves(tmp_path, clamp, n_fixed):
+    """fill: the 0.06 m root / 0.005 m x 4 layers held fixed; face: 4 nodes on x = 0."""
     out = tmp_path / "c"
     assert run_parsph(CASES / "cantilever_plate_2d.yaml", "--out", out, "--quiet", "--set", "particles.dp=0.005",
-                      "--set", "time.end=0.02") == 0
+                      "--set", "time.end=0.02", "--set", f"structures[0].clamp_nodes={clamp}") == 0
     _, _, s = read_state(str(newest(out)))
     sol = s["solid"]
     fixed = sol["fixed"] == 1
-    assert fixed.sum() == 12 * 4  # 0.06 m root / 0.005 m, 4 layers
+    assert fixed.sum() == n_fixed
+    assert (sol["X"][fixed, 0] <= 0.0).all() and (sol["X"][~fixed, 0] > 0.0).all()
     assert np.array_equal(sol["x"][fixed], sol["X"][fixed])
     r = rows(out)
     assert float(r[-1]["tip_y"]) - float(r[0]["tip_y"]) > 1e-4  # the first-mode velocity lifts the tip
