@@ -15,6 +15,9 @@
 # Measured, H/dp = 10, 1 s (2026-12-14, 1 thread):
 #   face, DHGC + RS (this file): T = 0.25782 s (+1.46 %), first peak -0.34 %, energy drift
 #     1.85 %, decay over 3 periods 0.45 %: every criterion passes.
+#   face, DHGC + RS, H/dp = 20 (full tier, 50 min here): T = 0.25620 s (+0.83 %: converges, the
+#     H/dp = 20 error is below the H/dp = 10 one), first peak -0.52 %, energy drift 1.16 %, decay
+#     0.26 %: every criterion passes.
 #   face, constant alpha = 5 + RS: T = 0.25619 s (+0.82 %), energy drift 2.56 % (FAILS 2 %).
 #     DHGC-vs-constant still FAILS: the discretisation is still softer than the continuum
 #     (+1.7 % modal), and alpha = 5's stiffening (~1.1 %) partly cancels that.

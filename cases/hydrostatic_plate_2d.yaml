@@ -13,7 +13,13 @@
 #   same load as a body force): the plane-strain continuum deflects +2.8 % more than the thin-plate
 #   formula (shear, L/h = 20), the linearised SPH plate +26.4 % at 4 across and +9.9 % at 10 across
 #   (first order in dp: the clamps, as in case 2). So the full tier's 5 % criterion cannot pass
-#   until the clamp treatment improves, whatever the coupling does.
+#   until the clamp treatment improves, whatever the coupling does. The face clamp
+#   (clamp_nodes: face, case 2's) gives +16.0 % / +6.3 % statically (--clamp face), still above 5 %
+#   at 10 across. In this FSI case (CI tier, 2026-12-14, same code): mean deflection +13.4 %
+#   (fill +23.9 %), but the plate rings ~5x more (second-half range -9.4e-5 .. -6.0e-5 m against
+#   -8.8e-5 .. -8.1e-5; drift 29 % against 2.9 %) and the closest fluid particle comes to 0.63 dp
+#   (fill 1.00 dp): without the filled root the fluid in the corners at x = 0 and L misses the
+#   boundary particles below the side walls. So the case keeps clamp_nodes: fill.
 # Tiers: CI   (this file, dp = 0.0125: 4 particles across the plate, 0.2 s; the criteria average
 #             over t >= 0.1 s; at 4 across they report, the full tier judges)
 #        full --set particles.dp=0.005 --set time.end=1.0 --set "report.criteria[0].window=[0.5]"
