@@ -25,8 +25,11 @@
 # at ~2.3 kB per particle, i.e. ~52 GB: one 80 GB GPU holds it, 8 ranks leave room for ghosts and
 # for the thin-plate data. Slabs along x (0.8 m): at most 0.8 / (2.2 h) = 181 ranks; the
 # communication model there recommends <= 8-16 slab ranks for this case. The CUDA backend
-# (--backend cuda, added by gpu.sbatch) is issue #6 part 3: until it lands parsph stops at once
-# with "backend 'cuda' is not available yet"; use PARSPH_TEMPLATE=cpu.sbatch meanwhile.
+# (--backend cuda, added by gpu.sbatch) runs one rank per GPU, the gate's motion and removal on
+# the device; it has been checked under numba-cuda's simulator only (equal to the CPU to the last
+# bit on 1 and 2 ranks), not yet on a GPU: run a short job first (--set time.end=0.01). At
+# dp = 0.001 the plate is 4 particles thick, so the thin-plate treatment (not on the GPU yet) is
+# off; at coarser dp it would be on and parsph stops at once saying so (use cpu.sbatch there).
 #
 #SBATCH --job-name=parsph-db3d
 #SBATCH --nodes=2

@@ -5,7 +5,7 @@ in the CPU's deterministic order (``cells``), and a device-resident stepper that
 also runs under numba-cuda's simulator (NUMBA_ENABLE_CUDASIM=1, set before numba is imported).
 
     from parsph.cuda.driver import DeviceStepper
-    st = DeviceStepper.from_simulation(sim)   # sim: an initialised one-rank Simulation
+    st = DeviceStepper.from_simulation(sim)   # sim: an initialised Simulation (one GPU per rank)
     for _ in range(100):
         st.advance()
     st.download(sim)                           # state, clock and lists back into sim

@@ -173,7 +173,7 @@ class DeviceCells:
         self.cs = float(cs)
         self.r2list = float(r_list) * float(r_list)
         self.dim = dim
-        self.nbr = None
+        self.start = self.nbr = self.cell_start = self.coords = self.order = None
         self.capacity = 0
 
     def sort(self, x, gid, n: int):
@@ -222,7 +222,16 @@ class DeviceCells:
         self.start = start
         self.n_entries = total
 
+    def load_list(self, start, nbr) -> None:
+        """Take a CSR list built on the host (several ranks: sph.neighbours over owned rows and
+        ghosts, built by Simulation.build_neighbours); the cell arrays stay unset."""
+        self.start = cuda.to_device(np.ascontiguousarray(start, dtype=np.int64))
+        self.n_entries = len(nbr)
+        self.capacity = max(1, len(nbr))
+        self.nbr = cuda.to_device(np.ascontiguousarray(nbr, dtype=np.int32)) if len(nbr) else \
+            cuda.device_array(1, dtype=np.int32)
+
     def nbytes(self) -> int:
-        return int(self.start.nbytes + self.nbr.nbytes + self.cell_start.nbytes + self.coords.nbytes
-                   + self.order.nbytes)
+        arrs = (self.start, self.nbr, self.cell_start, self.coords, self.order)
+        return int(sum(a.nbytes for a in arrs if a is not None))
 

@@ -1,13 +1,14 @@
 """Device-resident stepping: the particle store lives on the GPU between ``upload`` and ``download``.
 
-``DeviceStepper.from_simulation(sim)`` takes an initialised CPU ``Simulation`` (one rank), copies
-its store to the device and then runs ``advance()`` steps that are, call for call, the CPU's
+``DeviceStepper.from_simulation(sim)`` takes an initialised CPU ``Simulation`` (one rank, or one
+rank of several with one GPU each: "Several ranks" below), copies its store to the device and
+then runs ``advance()`` steps that are, call for call, the CPU's
 ``Simulation.advance`` (single-rate) or ``Simulation._advance_multirate`` (sub-cycled FSI):
 
   * neighbour lists: displacement check since the last build (a device max reduction), cell list
     and CSR list built on the device in (cell, gid) order (parsph.cuda.cells), particles
     permuted into that order in device memory like the CPU permutes its store, so memory order,
-    ``start`` and ``nbr`` equal the CPU's;
+    ``start`` and ``nbr`` equal the CPU's (one rank; several ranks build on the host);
   * fluid rates (Simulation.fluid_rates): EOS, Adami wall/structure extrapolation, velocity
     divergence, inner set, delta-SPH rates, VEM, HPDC, the coupling force on the structures;
   * structure rates (Simulation.structure_rates / bodies.Bodies): the fused TLSPH passes of
@@ -18,14 +19,15 @@ its store to the device and then runs ``advance()`` steps that are, call for cal
     end time through ``Simulation._clip_dt``;
   * predictor-corrector (stepping.integrator) and, when sub-cycling, the structure sub-steps with
     vbar and aw at the end of the fluid step.
-Only scalars cross to the host during a step (reduced maxima, the neighbour-list length at a
-rebuild), and only scalars to the device (a moving wall group's frame), except at the removal of
-a wall group (below). ``download(sim)`` writes the state back into ``sim`` (store, clock,
-neighbour and cell lists, structure data), after which the CPU can write output, check health or
-go on stepping.
+On one rank only scalars cross to the host during a step (reduced maxima, the neighbour-list
+length at a rebuild), and only scalars to the device (a moving wall group's frame), except at the
+removal of a wall group (below); several ranks also stage the halo buffers through the host.
+``download(sim)`` writes the state back into ``sim`` (store, clock, neighbour and cell lists,
+structure data), after which the CPU can write output, check health or go on stepping.
 
 The pair reference table of the structures (solid.pairs.build_table) is built on the host by the
-Simulation and uploaded once: on one rank it never changes (the gid set of a body is constant).
+Simulation and uploaded once: on one rank it never changes (the gid set of a body is constant);
+on several it is uploaded again with every list build.
 
 Prescribed wall motion (walls.motions) runs on the device at the CPU's points and times
 (Simulation._apply_motions): after the predictor at t + dt/2, after the corrector at t + dt, and
@@ -40,21 +42,36 @@ at the start of the step where the CPU removes it, ``download``, the CPU's
 ``Simulation.ensure_neighbours(step_start=True)`` (removal, list build, motions at t), then
 ``upload``, which builds the device list from the new xb (no displacement check).
 
-Not on the device (the stepper refuses such cases with NotImplementedError): thin plates, more
-than one rank (see "Halo exchange" below), and diagnostics/health/snapshots, which the caller
-does on the CPU after ``download``.
+Not on the device (the stepper refuses such cases with NotImplementedError): thin plates; and
+diagnostics/health/snapshots, which the caller does on the CPU after ``download``.
 
-Halo exchange (design for several ranks, one GPU per rank; not wired yet). The CPU Halo
-(parallel.exchange) sends, per neighbour rank, the rows of the owned particles within r_list of
-the slab cut, and appends ghosts after the owned rows. On the device the same row lists (built on
-the device at each list build, like the CPU's send lists, from xb and the slab cuts) drive
-``kernels.k_pack``: every refreshed field, viewed as (N, k), is packed into one contiguous device
-buffer per neighbour, copied to a pinned host buffer, sent with mpi4py (or passed as a device
-buffer with CUDA-aware MPI), and ``kernels.k_unpack`` writes the received rows to the ghost
-range n_owned.. of the same field. Migration at a list build stages whole rows the same way.
-The refresh points are those of Simulation.fluid_rates / structure_rates (x, v, rho before the
-fluid pass; p, rho, vw of walls and structures after the extrapolation; surface flags between the
-inner-set passes; pvem, psi; F, pk1, alpha, rsB, rhos between the structure passes).
+Several ranks (one GPU per rank, ``select_gpu``: the rank's index on its node modulo the visible
+GPUs; parallel.exchange for the CPU's halo). Each rank's device holds
+its store as the host has it after a list build: owned rows 0..n-1, then the ghosts n..n_all-1
+from both neighbours. The rates and the integrator run over the owned rows and read ghosts as
+neighbours; EOS, the sub-cycling velocity and the wall motions run over all rows, as on the CPU.
+  * List builds are rare and go through the host: the displacement check is a device max,
+    allreduced (the decision is collective, as Simulation.ensure_neighbours); when it calls for a
+    build, ``download``, the CPU's own ``Simulation.ensure_neighbours`` (rebalance, migration,
+    reorder, ghosts, cell and neighbour lists, bodies.rebuild, motions), then ``upload`` of the
+    store with its ghosts, the host's CSR list and the halo's send lists. The device keeps the
+    host's row order, so ``download`` copies rows back as they are (ghosts included) and leaves
+    the host's lists and reference data alone.
+  * Halo refreshes are hot (every rate evaluation) and stay on the device except for one host copy
+    each way: ``DeviceHalo`` does, at every point where the CPU calls Halo.refresh(store, names,
+    ptype) (x, v, rho of the fluid and x, v (, vbar) of the structures before the fluid pass; p,
+    rho, vw of walls and structures after the extrapolation; surface flags between the inner-set
+    passes and inner after them; pvem, psi; x, v of the structures, and F, pk1, alpha, rsB, rhos
+    of their compact arrays between the structure passes), a pack of the typed send rows into one
+    float64 device buffer per neighbour with exchange._pack's column layout (``kernels.k_pack``),
+    a copy to the host, the Halo's own Sendrecv pair (Halo._swap), an upload and a scatter into
+    the ghost rows (``kernels.k_unpack``). The traffic is the CPU's to the byte (tested).
+  * Reductions are those of the CPU: the fluid step is allreduced (min), the structures' max |v|
+    per body (max, on every rank, with or without owned rows of the body), the wetted test is a
+    collective ``any``; the sub-steps run on every rank, since they exchange halos.
+On one rank none of this runs: no ghosts, no host copies beyond the scalars above. The staging
+buffers are ordinary host arrays (not pinned) and the exchange is host MPI; CUDA-aware MPI
+could pass the device buffers directly.
 """
 from __future__ import annotations
 
@@ -67,8 +84,10 @@ from parsph.boundary import walls
 from parsph.cuda import kernels as K
 from parsph.cuda.cells import DeviceCells, REDUCE_STRIDE
 from parsph.fluid import divergence, wcsph
-from parsph.particles.fields import SOLID
+from parsph.parallel.exchange import _cols
+from parsph.particles.fields import FLUID, SOLID, WALL
 from parsph.solid import stabilisation
+from parsph.solid.bodies import SOLID_HALO_FIELDS
 from parsph.stepping import timestep
 
 # store fields kept on the device (everything the step reads or writes)
@@ -143,16 +162,20 @@ def device_max(values, n: int) -> float:
 
 
 class DeviceBody:
-    """One structure's compact device arrays (owned rows of the body, in gid order)."""
+    """One structure's compact device arrays: the rows b.idx of bodies.Body, its owned rows in gid
+    order, then (several ranks) its ghosts in gid order. The passes run over the n owned rows;
+    positions, velocities and the fields pass 2 reads from neighbours (F, P, alpha, B, rho) span
+    all nc rows, the ghosts' filled by the halo refresh (DeviceHalo)."""
 
     def __init__(self, b, store, dim):
         self.b = b
         n = b.n_own
         self.n = n
+        self.nc = nc = len(b.idx)
         own = b.idx[:n]
         t, ref = b.pairs, b.ref
         up = cuda.to_device
-        self.idx = up(np.ascontiguousarray(own.astype(np.int64)))
+        self.idx = up(np.ascontiguousarray(b.idx.astype(np.int64)))
         self.start = up(ref.start)
         self.nbr = up(ref.nbr)
         self.gi, self.gj, self.q = up(t.gi), up(t.gj), up(t.q)
@@ -160,17 +183,15 @@ class DeviceBody:
         self.lam, self.mu, self.rho0a = up(b.lama[:n]), up(b.mua[:n]), up(b.rho0a[:n])
         self.fixed = up(store.fixed[own].astype(np.bool_))
         self.hist = up(np.ascontiguousarray(store.hghist[own].T))
-        shape3 = (n, dim, dim)
-        self.F = cuda.device_array(shape3)
-        self.S = cuda.device_array(shape3)
-        self.P = cuda.device_array(shape3)
-        self.B = cuda.device_array(shape3)
-        self.herr = cuda.device_array(n)
-        self.rho = cuda.device_array(n)
-        self.alpha = cuda.device_array(n)
+        # the store's pass-1 fields (a download before the first device evaluation returns them)
+        rows = lambda name: up(np.ascontiguousarray(store.arrays[name][b.idx]))  # noqa: E731
+        self.F, self.P, self.B = rows("F"), rows("pk1"), rows("rsB")
+        self.rho, self.alpha = rows("rhos"), rows("alpha")
+        self.S = cuda.device_array((n, dim, dim))
+        self.herr = up(np.ascontiguousarray(store.herr[own]))
         self.acc = cuda.device_array((n, dim))
-        self.xc = cuda.device_array((n, dim))
-        self.vc = cuda.device_array((n, dim))
+        self.xc = cuda.device_array((nc, dim))
+        self.vc = cuda.device_array((nc, dim))
         self.xs0 = cuda.device_array((n, dim))
         self.vs0 = cuda.device_array((n, dim))
         self.speed2 = cuda.device_array(max(n, 1))
@@ -178,20 +199,127 @@ class DeviceBody:
     def arrays(self):
         return [a for a in vars(self).values() if hasattr(a, "copy_to_host")]
 
+    def halo_arrays(self):
+        """The device arrays of SOLID_HALO_FIELDS (bodies.Bodies refreshes these between the passes),
+        viewed as (nc, k), in that order."""
+        return [_as2d(a) for a in (self.F, self.P, self.alpha, self.B, self.rho)]
+
+
+assert SOLID_HALO_FIELDS == ("F", "pk1", "alpha", "rsB", "rhos")  # DeviceBody.halo_arrays, in this order
+
+
+def _index(a):
+    """An index array on the device (None when empty: no kernel is launched over it)."""
+    return cuda.to_device(np.ascontiguousarray(a, dtype=np.int64)) if len(a) else None
+
+
+class DeviceHalo:
+    """Halo.refresh (parallel.exchange) on device arrays, staged through host buffers.
+
+    Per particle type, the CPU Halo's typed lists (send left, send right, ghosts from the left,
+    ghosts from the right) are uploaded once per list build as device index arrays, each with the
+    rows' places in its buffer (0..m-1 here; the structures' compact arrays use a subset). A
+    refresh packs the named fields of each send list into one (m, k) float64 device buffer
+    (kernels.k_pack, the columns of exchange._pack: the fields side by side, each viewed as
+    (N, k_i)), copies it to the host, swaps the buffers with both neighbours through the Halo's own
+    point-to-point exchange (Halo._swap, which also counts the bytes), uploads what arrived and
+    scatters it into the ghost rows (kernels.k_unpack)."""
+
+    def __init__(self, halo, store, bodies):
+        self.halo = halo
+        e = np.zeros(0, np.int64)
+        self.empty = (e, e, e, e)
+        self.typed = {code: [(_index(r), _index(np.arange(len(r))), len(r)) for r in lists]
+                      for code, lists in halo.typed.items()}
+        # the structures' compact arrays: per body, which places of the SOLID lists are its rows,
+        # and their compact indices (bodies.Body.idx: owned, then ghosts)
+        solid = halo.typed.get(SOLID, self.empty)
+        self.solid_rows = [len(r) for r in solid]
+        self.solid_columns = sum(_cols(store, name) for name in SOLID_HALO_FIELDS)
+        self.bodies = []
+        for db in bodies:
+            comp = np.full(store.n, -1, np.int64)
+            comp[db.b.idx] = np.arange(db.nc)
+            sides = []
+            for rows in solid:
+                pos = np.flatnonzero(store.body[rows] == db.b.index)
+                sides.append((_index(comp[rows[pos]]), _index(pos), len(pos)))
+            self.bodies.append((db, sides))
+
+    def refresh(self, arrays, ptype: int) -> None:
+        """Halo.refresh(store, names, ptype) for the device arrays of ``names``."""
+        lists = self.typed.get(int(ptype), [(None, None, 0)] * 4)  # no particle of the type here
+        arrays = [_as2d(a) for a in arrays]
+        self._exchange([(arrays, lists)], [m for _, _, m in lists], sum(a.shape[1] for a in arrays))
+
+    def refresh_bodies(self) -> None:
+        """Halo.refresh(store, SOLID_HALO_FIELDS, SOLID) for the structures' compact arrays (a rank
+        without owned structure rows still swaps its empty buffers; ghost rows of a body it
+        does not own are not needed there and stay unset, as the CPU never reads them)."""
+        self._exchange([(db.halo_arrays(), sides) for db, sides in self.bodies], self.solid_rows,
+                       self.solid_columns)
+
+    def _exchange(self, groups, counts, k: int) -> None:
+        """groups: [(arrays viewed (N, k_i), four (rows, places, count) of the send left, send right,
+        ghost left, ghost right lists)], each group's columns adding up to k; counts: the rows of
+        the four buffers."""
+
+        def parts(side):
+            for arrays, lists in groups:
+                rows, pos, m = lists[side]
+                col = 0
+                for a in arrays:
+                    yield a, rows, pos, m, col
+                    col += a.shape[1]
+
+        def pack(side):
+            if counts[side] == 0:
+                return np.zeros((0, k))
+            buf = cuda.device_array((counts[side], k), dtype=np.float64)
+            for a, rows, pos, m, col in parts(side):
+                K.launch(K.k_pack, m, a, rows, buf, pos, col, m)
+            return buf.copy_to_host()
+
+        def unpack(side, host):
+            if counts[side] == 0:
+                return
+            buf = cuda.to_device(host)
+            for a, rows, pos, m, col in parts(side):
+                K.launch(K.k_unpack, m, buf, pos, col, a, rows, m)
+
+        fl, fr = self.halo._swap(pack(0), pack(1), counts[2], counts[3], "refresh")
+        unpack(2, fl)
+        unpack(3, fr)
+
+
+def select_gpu(comm) -> int:
+    """One GPU per rank: the rank's index among the ranks on its node, modulo the GPUs it sees.
+    With one visible GPU (Slurm's --gpus-per-task=1, or CUDA_VISIBLE_DEVICES set per rank) that
+    is device 0; with several (--gpus-per-node, or a workstation) the node's ranks spread over
+    them in rank order. Returns the device index chosen."""
+    try:
+        ndev = len(cuda.gpus)
+    except Exception:  # the simulator or a driver without a device list: nothing to choose
+        ndev = 1
+    k = comm.node_rank() % ndev if ndev > 1 else 0
+    if ndev > 1:
+        cuda.select_device(k)
+    return k
+
 
 class DeviceStepper:
-    """The CPU Simulation's step on the device (module docstring)."""
+    """The CPU Simulation's step on the device, on one rank or on each of several (module
+    docstring)."""
 
     def __init__(self, sim, reorder: bool = True):
-        if sim.comm.size != 1:
-            raise NotImplementedError("the CUDA stepper runs one rank for now (halo exchange through host "
-                                      "buffers is designed in parsph.cuda.driver but not wired)")
         if getattr(sim, "thin", None):
             raise NotImplementedError("thin plates (parsph.fsi.thin: plate geometry and list culling run on the host) "
                                       "are not available on the CUDA backend yet; set structures[k].thin: false")
         self.sim = sim
         self.reorder = reorder
         self.dim = sim.dim
+        self.gpu = select_gpu(sim.comm)
+        self.multi = sim.comm.size > 1  # several ranks: lists built on the host, halo refreshes (module docstring)
         self.builds = 0
         self.upload()
 
@@ -212,11 +340,13 @@ class DeviceStepper:
         return names
 
     def upload(self) -> None:
+        """Copy the host store (owned rows, then the ghosts on several ranks) and the structures'
+        data to the device; the neighbour list: rebuilt on the device from the same xb on one
+        rank, the host's own list (with its ghosts and halo lists) on several."""
         sim, s = self.sim, self.sim.store
-        if s.n != s.n_owned:
-            raise RuntimeError("upload: the store holds ghosts (one rank expected)")
-        self.n = s.n_owned
-        n, dim = self.n, self.dim
+        self.n = s.n_owned  # the rows the rates and the integrator update
+        self.n_all = s.n  # with the ghosts, which neighbours read
+        n, dim = self.n_all, self.dim
         self.d = {k: cuda.to_device(np.ascontiguousarray(s.arrays[k])) for k in self._field_names()}
         self.gvec = cuda.to_device(np.ascontiguousarray(sim.gvec))
         self.div = cuda.device_array(n)
@@ -235,33 +365,43 @@ class DeviceStepper:
         self.cells = DeviceCells(sim.cells.origin, sim.cells.cs, sim.r_list, dim)
         self.bodies = [DeviceBody(b, s, dim) for b in sim.bodies.list if b.n_own > 0]
         self.dhgc_k = sim.bodies.dhgc_k
-        # the CPU store is in the order of its last list build, which is the list the run uses:
-        # rebuild the same list on the device from the same xb (no displacement check here)
-        self._build(set_xb=False)
+        if self.multi:
+            self.cells.load_list(sim.nlist.start, sim.nlist.nbr)
+            self.halo = DeviceHalo(sim.halo, s, self.bodies)
+        else:
+            # the CPU store is in the order of its last list build, which is the list the run uses:
+            # rebuild the same list on the device from the same xb (no displacement check here)
+            self.halo = None
+            self._build(set_xb=False)
         self.builds = 0
 
     def download(self, sim=None) -> None:
         """Write the device state into ``sim`` (default: the one uploaded from)."""
         sim = sim or self.sim
         s = sim.store
-        s.drop_ghosts()
-        gid = self.d["gid"].copy_to_host()
-        pos = np.empty(int(s.gid.max()) + 1, np.int64)
-        pos[s.gid] = np.arange(s.n)
-        s.permute(pos[gid])  # host store in the device's memory order
+        if not self.multi:
+            s.drop_ghosts()
+            gid = self.d["gid"].copy_to_host()
+            pos = np.empty(int(s.gid.max()) + 1, np.int64)
+            pos[s.gid] = np.arange(s.n)
+            s.permute(pos[gid])  # host store in the device's memory order
+        # (several ranks: the device keeps the host's rows, ghosts included, from the last upload)
         for k, a in self.d.items():
             s.arrays[k][...] = a.copy_to_host()
         for db in self.bodies:
-            b = db.b
-            own = db.idx.copy_to_host()
-            s.F[own] = db.F.copy_to_host()
-            s.pk1[own] = db.P.copy_to_host()
+            idx = db.idx.copy_to_host()
+            own, n = idx[: db.n], db.n
+            s.F[own] = db.F.copy_to_host()[:n]
+            s.pk1[own] = db.P.copy_to_host()[:n]
             s.herr[own] = db.herr.copy_to_host()
-            s.alpha[own] = db.alpha.copy_to_host()
-            s.rsB[own] = db.B.copy_to_host()
-            s.rhos[own] = db.rho.copy_to_host()
+            s.alpha[own] = db.alpha.copy_to_host()[:n]
+            s.rsB[own] = db.B.copy_to_host()[:n]
+            s.rhos[own] = db.rho.copy_to_host()[:n]
             s.hghist[own] = db.hist.copy_to_host().T
-            b.idx = own
+            db.b.idx = idx
+        if self.multi:  # lists, cells and the structures' reference data are the host's own
+            sim.bodies.dhgc_k = self.dhgc_k
+            return
         # lists and cells as the CPU would hold them after the same builds
         c = self.cells
         sim.cells.coords = c.coords.copy_to_host()
@@ -308,7 +448,7 @@ class DeviceStepper:
                 inv = cuda.device_array(n, dtype=np.int64)
                 K.launch(k_inverse, n, order, inv, n)
                 for db in self.bodies:
-                    K.launch(k_remap, db.n, db.idx, inv, db.n)
+                    K.launch(k_remap, db.nc, db.idx, inv, db.nc)
         self.cells.build_list(d["xb"], d["ptype"], n)
         self.builds += 1
 
@@ -318,45 +458,66 @@ class DeviceStepper:
         docstring)."""
         sim = self.sim
         if step_start and sim._motions_due_removal():
-            self.download(sim)
-            sim.ensure_neighbours(step_start=True)
-            self.upload()
-            return
+            return self._build_on_host(step_start)
         d, n = self.d, self.n
         K.launch(K.k_displacement2, n, d["x"], d["xb"], n, self.scr1)
         disp = device_max(self.scr1, n) ** 0.5
+        if self.multi:
+            disp = sim.comm.allreduce_max(disp)  # one decision on every rank
         if disp > sim.skin_limit:
+            if self.multi:
+                return self._build_on_host(step_start)
             self._build()
             self.apply_motions(sim._motion_t)  # the pose last applied, as Simulation.ensure_neighbours
+
+    def _build_on_host(self, step_start: bool) -> None:
+        """The CPU's own build (Simulation.ensure_neighbours: wall-group removal, rebalance,
+        migration, reorder, ghosts, lists, bodies.rebuild, motions), between a download and an
+        upload. On several ranks every build goes this way; the host repeats the displacement
+        check, on the same state, so it builds too."""
+        self.download(self.sim)
+        self.sim.ensure_neighbours(step_start=step_start)
+        self.upload()
 
     # ------------------------------------------------------------------ moving walls
     def apply_motions(self, t: float) -> None:
         """Simulation._apply_motions on the device: each group's frame at t, as scalars."""
         self.sim._motion_t = t
-        d, n = self.d, self.n
+        d, n = self.d, self.n_all  # ghosts too: the CPU moves every row of the group it holds
         for motion, lo, hi, removed in self.sim.motions:
             if not removed:
                 K.launch(K.k_rigid_motion, n, d["gid"], d["X"], lo, hi, motion.frame(t), n, d["x"], d["v"], d["aw"])
 
     # ------------------------------------------------------------------ rates
+    def _refresh(self, names, ptype: int) -> None:
+        """Halo.refresh(store, names, ptype) at the CPU's point, on the device (nothing on one rank)."""
+        if self.halo is not None:
+            self.halo.refresh([self.d[k] for k in names], ptype)
+
     def fluid_rates(self) -> None:
         sim = self.sim
         if not sim.has_fluid:
             return
         c, fl = sim.case, sim.case.fluid
-        d, n = self.d, self.n
+        d, n, n_all = self.d, self.n, self.n_all
         cl = self.cells
         start, nbr = cl.start, cl.nbr
         h, a_d = sim.h, sim.a_d
+        self._refresh(("x", "v", "rho"), FLUID)
+        if sim.bodies:
+            self._refresh(("x", "v", "vbar") if sim.subcycle else ("x", "v"), SOLID)
         v = d["v"]
         if sim.subcycle:
-            K.launch(K.k_fluid_velocity, n, d["v"], d["vbar"], d["ptype"], n, self.vfl)
+            K.launch(K.k_fluid_velocity, n_all, d["v"], d["vbar"], d["ptype"], n_all, self.vfl)
             v = self.vfl
-        K.launch(K.k_eos, n, d["rho"], d["p"], d["ptype"], n, sim.c2, sim.rho0)
+        K.launch(K.k_eos, n_all, d["rho"], d["p"], d["ptype"], n_all, sim.c2, sim.rho0)  # owned and ghosts
         no_slip = c.walls.slip == "no_slip"
         clip = walls.CLIP_MODES[c.walls.pressure_clip]
         K.launch(K.k_walls, n, d["x"], v, d["rho"], d["p"], d["vw"], d["aw"], d["ptype"], start, nbr, n, h, a_d,
                  self.gvec, sim.c2, sim.rho0, no_slip, clip, self.tn, self.tm, self.tT, self.psd, self.vwsd)
+        self._refresh(("p", "rho", "vw"), WALL)
+        if sim.bodies:
+            self._refresh(("p", "rho", "vw"), SOLID)
         # the device's thin-plate arrays, then the integer modes exactly as the CPU path builds them
         plates = (d["aw"], self.tn, self.tm, self.tT, self.psd, self.vwsd) + sim.plates()[6:]
         visc = wcsph.VISCOSITY[fl.viscosity]
@@ -367,7 +528,10 @@ class DeviceStepper:
             thr = fl.surface_threshold if fl.surface_threshold is not None else divergence.DIV_R_THRESHOLD[self.dim]
             K.launch(K.k_free_surface, n, d["x"], d["rho"], mf, d["ptype"], start, nbr, n, h, a_d, float(thr),
                      d["surface"])
+            self._refresh(("surface",), FLUID)
             K.launch(K.k_inner_from_surface, n, d["x"], d["ptype"], d["surface"], start, nbr, n, h, d["inner"])
+            if sim.bodies:
+                self._refresh(("inner",), FLUID)
         K.launch(K.k_fluid_rates, n, d["x"], v, d["vw"], d["rho"], d["p"], mf, d["ptype"], start, nbr, n, h, a_d,
                  self.gvec, sim.c0, sim.rho0, wcsph.DIFFUSION[fl.diffusion], fl.delta, visc, fl.nu, fl.alpha,
                  no_slip, d["a"], d["drho"], d["inner"], bool(fl.vem), plates)
@@ -375,10 +539,13 @@ class DeviceStepper:
         psi = d["psi"] if (fl.vem or fl.hpdc) else self.dummy_f
         if fl.vem:
             K.launch(K.k_vem_pressure, n, d["rho"], d["divu"], sim.c0, sim.dt, d["ptype"], n, d["pvem"])
+            self._refresh(("pvem", "psi") if fl.hpdc else ("pvem",), FLUID)
             K.launch(K.k_vem_acceleration, n, d["x"], d["rho"], mf, d["ptype"], d["pvem"], d["inner"], start, nbr, n,
                      h, a_d, self.acc)
             K.launch(K.k_add_fluid, n, d["a"], self.acc, d["ptype"], n)
         if fl.hpdc:
+            if not fl.vem:
+                self._refresh(("psi",), FLUID)
             K.launch(K.k_hpdc_acceleration, n, d["x"], d["rho"], mf, d["ptype"], d["psi"], start, nbr, n, h, a_d,
                      self.acc)
             K.launch(K.k_add_fluid, n, d["a"], self.acc, d["ptype"], n)
@@ -390,10 +557,14 @@ class DeviceStepper:
                      bool(fl.vem), psi, bool(fl.hpdc), d["afsi"], sim.rho0, self.gvec, plates)
 
     def structure_rates(self, push_history: bool = False) -> None:
+        """Simulation.structure_rates: x, v of the ghosts, pass 1 of every body, the ghosts' pass-1
+        fields, pass 2 (the refreshes are no-ops on one rank)."""
         d = self.d
+        self._refresh(("x", "v"), SOLID)
         for db in self.bodies:
             b, m = db.b, db.n
-            K.launch(K.k_gather_vec, m, d["x"], db.idx, db.xc, m)
+            K.launch(K.k_gather_vec, db.nc, d["x"], db.idx, db.xc, db.nc)
+            K.launch(K.k_gather_vec, db.nc, d["v"], db.idx, db.vc, db.nc)
             K.launch(K.k_first, m, db.xc, db.start, db.nbr, db.gi, db.q, db.we, db.den, db.lam, db.mu, b.model,
                      db.rho0a, db.F, db.S, db.P, db.herr, db.B, db.rho, m)
             if b.hg_kind == "constant":
@@ -403,7 +574,10 @@ class DeviceStepper:
                          stabilisation.DHGC_ALPHA_MAX, stabilisation.DHGC_E_FLOOR, bool(push_history), db.alpha, m)
             else:
                 K.launch(K.k_fill, m, db.alpha, 0.0, m)
-            K.launch(K.k_gather_vec, m, d["v"], db.idx, db.vc, m)
+        if self.halo is not None:
+            self.halo.refresh_bodies()
+        for db in self.bodies:
+            b, m = db.b, db.n
             K.launch(K.k_second, m, db.xc, db.vc, db.start, db.nbr, db.gi, db.gj, db.q, db.wh, db.fr, db.P, db.F,
                      db.alpha, db.B, db.rho, b.rho0, b.E, b.c_p, b.hg_kind != "none", bool(b.riemann), db.fixed,
                      db.acc, m)
@@ -436,28 +610,34 @@ class DeviceStepper:
                 dt = min(dt, sim.added_mass_dt)
         elif c.time.dt_max is not None:
             dt = c.time.dt_max
-        return dt
+        return sim.comm.allreduce_min(dt)  # as Simulation._fluid_dt
 
     def _wetted(self) -> bool:
-        """Simulation._wetted on the device: any non-zero coupling force on a structure row
-        (per-row max |afsi| gathered on the device, then device_max)."""
+        """Simulation._wetted on the device: any non-zero coupling force on a structure row, on
+        any rank (per-row max |afsi| gathered on the device, then device_max)."""
+        wet = False
         for db in self.bodies:
-            if db.n == 0:
-                continue
             out = cuda.device_array(db.n, dtype=np.float64)
             K.launch(k_rows_absmax, db.n, self.d["afsi"], db.idx, out, db.n)
             if device_max(out, db.n) > 0.0:
-                return True
-        return False
+                wet = True
+                break
+        return self.sim.comm.any(wet)
 
     def structure_dt(self) -> float:
-        """bodies.Bodies.time_step: min over bodies of cfl h / (c_p + max |v|)."""
+        """bodies.Bodies.time_step: min over bodies of cfl h / (c_p + max |v|), max |v| over all
+        ranks (every body, also one with no owned rows here, as the CPU)."""
         sim = self.sim
+        here = {db.b.index: db for db in self.bodies}
         dt = math.inf
-        for db in self.bodies:
-            K.launch(K.k_speed2_rows, db.n, self.d["v"], db.idx, db.n, db.speed2)
-            vmax = float(np.sqrt(device_max(db.speed2, db.n)))
-            dt = min(dt, sim.case.time.cfl * sim.h / (db.b.c_p + vmax))
+        for b in sim.bodies.list:
+            db = here.get(b.index)
+            vmax = 0.0
+            if db is not None:
+                K.launch(K.k_speed2_rows, db.n, self.d["v"], db.idx, db.n, db.speed2)
+                vmax = float(np.sqrt(device_max(db.speed2, db.n)))
+            vmax = sim.comm.allreduce_max(vmax)
+            dt = min(dt, sim.case.time.cfl * sim.h / (b.c_p + vmax))
         return dt
 
     # ------------------------------------------------------------------ integration
@@ -492,6 +672,7 @@ class DeviceStepper:
         self._stage(1, dt)
         self.apply_motions(sim.t + hdt)
         self.ensure_neighbours()
+        d, n = self.d, self.n  # a build on the host (several ranks) uploads new arrays, maybe new owned rows
         self.rates()
         K.launch(K.k_correct, n, d["x"], d["v"], d["rho"], d["x0"], d["v0"], d["rho0"], d["a"], d["drho"],
                  d["ptype"], d["fixed"], n, dt, hdt, K.BOTH)
@@ -519,12 +700,13 @@ class DeviceStepper:
         self._stage(1, dt)
         self.apply_motions(sim.t + hdt)
         self.ensure_neighbours()
+        d, n = self.d, self.n  # as in advance()
         self.fluid_rates()
         K.launch(K.k_correct, n, d["x"], d["v"], d["rho"], d["x0"], d["v0"], d["rho0"], d["a"], d["drho"],
                  d["ptype"], d["fixed"], n, dt, hdt, F)
         self._stage(2, dt)
         self.apply_motions(sim.t + dt)
-        if self.bodies:
+        if sim.bodies:  # on every rank: the sub-steps exchange halos and reduce the structure step
             for db in self.bodies:
                 K.launch(K.k_gather_vec, db.n, d["x"], db.idx, db.xs0, db.n)
                 K.launch(K.k_gather_vec, db.n, d["v"], db.idx, db.vs0, db.n)

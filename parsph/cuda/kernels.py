@@ -572,22 +572,27 @@ def k_strided_minmax_i8(c, col, n, stride, lo, hi):
 
 # ------------------------------------------------------------------ halo staging (host buffers)
 @KERNEL_JIT
-def k_pack(a2, rows, buf, n):
-    """buf[r, :] = a2[rows[r], :] (a field viewed as (N, k)): the send side of a halo refresh."""
+def k_pack(a2, rows, buf, pos, col, n):
+    """buf[pos[r], col + c] = a2[rows[r], c]: the send side of a halo refresh (a field viewed as
+    (N, k) into its k columns of the float64 buffer, from ``col`` on; pos: the rows' places in the
+    buffer). Integer fields are converted, as parallel.exchange._pack does."""
     r = cuda.grid(1)
     if r < n:
         i = rows[r]
+        b = pos[r]
         for c in range(a2.shape[1]):
-            buf[r, c] = a2[i, c]
+            buf[b, col + c] = a2[i, c]
 
 
 @KERNEL_JIT
-def k_unpack(buf, a2, first, n):
-    """a2[first + r, :] = buf[r, :]: the receive side (ghosts are contiguous after the owned rows)."""
+def k_unpack(buf, pos, col, a2, rows, n):
+    """a2[rows[r], c] = buf[pos[r], col + c]: the receive side (rows: the ghost rows)."""
     r = cuda.grid(1)
     if r < n:
+        i = rows[r]
+        b = pos[r]
         for c in range(a2.shape[1]):
-            a2[first + r, c] = buf[r, c]
+            a2[i, c] = buf[b, col + c]
 
 
 def _check_constants():

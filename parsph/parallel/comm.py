@@ -15,6 +15,9 @@ class SerialComm:
     rank = 0
     size = 1
 
+    def node_rank(self) -> int:
+        return 0
+
     def allreduce_max(self, x):
         return x
 
@@ -51,6 +54,13 @@ class MPIComm:
         self.comm = comm
         self.rank = comm.Get_rank()
         self.size = comm.Get_size()
+
+    def node_rank(self) -> int:
+        """This rank's index among the ranks on its node (MPI shared-memory split): one GPU per rank."""
+        node = self.comm.Split_type(self._MPI.COMM_TYPE_SHARED)
+        r = node.Get_rank()
+        node.Free()
+        return r
 
     def allreduce_max(self, x):
         return self.comm.allreduce(x, op=self._MPI.MAX)

@@ -7,6 +7,9 @@ as a script with the variable set), which prints one JSON report, and the tests 
   * every device kernel equals its CPU driver on a perturbed, moving state (2D and 3D, fluid +
     walls + an elastic plate, VEM + HPDC + DHGC + RS on): relative 1e-12 (in practice bitwise);
   * the cell list and CSR neighbour list built on the device equal the CPU's exactly;
+  * a halo refresh staged through host buffers (driver.DeviceHalo) equals Halo.refresh (buffer
+    layout, int8 fields, typed ghost rows), both over a loop-back exchange; the 2-rank runs are
+    in tests/mpi/test_cuda_two_ranks.py;
   * the device stepper equals the CPU Simulation after a few steps (positions relative 1e-12),
     single-rate and sub-cycled, with neighbour-list rebuilds (skin 0: a rebuild at every check);
   * prescribed wall motion (walls.motions) on the device: a rolling tank (rotation) and a lifted
@@ -373,6 +376,38 @@ def kernel_checks(yaml_path, sets) -> dict:
     s1, s2 = up(np.zeros(n)), up(np.zeros(n))
     K.launch(K.k_fluid_extremes, n, V, up(s.a), PT, n, s1, s2)
     out["fluid_extremes"] = max(_rel(np.sqrt(device_max(s1, n)), vmax), _rel(np.sqrt(device_max(s2, n)), amax))
+
+    # halo refresh staged through host buffers (driver.DeviceHalo: k_pack, Halo._swap, k_unpack)
+    # against the CPU's Halo.refresh (exchange._pack/_unpack), both through a loop-back swap (what
+    # goes to the right comes back from the left): the buffer layout, the int8 conversion and the
+    # ghost rows of the typed lists. The int8 field comes first, so that the PTX check below
+    # compiles the converting variant of both kernels.
+    from parsph.cuda.driver import DeviceHalo
+    from parsph.parallel.exchange import Halo
+
+    names = ("surface", "x", "F", "rho")
+    fm = s.ptype == FLUID  # (f was reused above)
+    fr = np.flatnonzero(fm[:n])
+    lists = (fr[:7], fr[7:12], fr[-5:], fr[-12:-5])  # send left, send right, ghosts from the left, from the right
+    halo = Halo(sim.comm, sim.slabs, sim.r_list)
+    halo.size = 2
+    halo.typed = {FLUID: lists}
+
+    def loop_back(to_left, to_right, n_from_left, n_from_right, phase):
+        assert (len(to_right), len(to_left)) == (n_from_left, n_from_right)
+        return to_right.copy(), to_left.copy()
+
+    halo._swap = loop_back
+    s.surface[fm] = rng.integers(0, 2, fm.sum())
+    s.F[fm] = rng.standard_normal((fm.sum(), dim, dim))
+    dev = {k: up(np.ascontiguousarray(s.arrays[k])) for k in names}
+    DeviceHalo(halo, s, []).refresh([dev[k] for k in names], FLUID)
+    x_before = s.x.copy()
+    halo.refresh(s, names, FLUID)
+    # not vacuous: the ghosts from the left took what went to the right, which differed
+    assert np.array_equal(s.x[lists[2]], x_before[lists[1]])
+    assert not np.array_equal(x_before[lists[2]], x_before[lists[1]])
+    out["halo_refresh"] = max(_rel(dev[k].copy_to_host(), s.arrays[k]) for k in names)
     return out
 
 
@@ -568,7 +603,8 @@ if __name__ != "__main__":
         assert "error" not in res, res.get("error")
         expected = {"neighbour_list", "cells_order", "eos", "walls", "velocity_divergence", "inner_set", "fluid_rates",
                     "vem_pressure", "vem_acceleration", "hpdc_acceleration", "hpdc_rate", "structure_force",
-                    "pairs_first_second", "dhgc", "hourglass_rs", "integrator", "fluid_extremes", "rigid_motion"}
+                    "pairs_first_second", "dhgc", "hourglass_rs", "integrator", "fluid_extremes", "rigid_motion",
+                    "halo_refresh"}
         assert expected <= set(res), sorted(expected - set(res))
         bad = {k: v for k, v in res.items() if not v <= TOL}
         assert not bad, f"device kernels differ from the CPU ({dim}): {bad}"
