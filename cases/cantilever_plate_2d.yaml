@@ -18,9 +18,11 @@
 #   face, DHGC + RS, H/dp = 20 (full tier, 50 min here): T = 0.25620 s (+0.83 %: converges, the
 #     H/dp = 20 error is below the H/dp = 10 one), first peak -0.52 %, energy drift 1.16 %, decay
 #     0.26 %: every criterion passes.
-#   face, constant alpha = 5 + RS: T = 0.25619 s (+0.82 %), energy drift 2.56 % (FAILS 2 %).
-#     DHGC-vs-constant still FAILS: the discretisation is still softer than the continuum
-#     (+1.7 % modal), and alpha = 5's stiffening (~1.1 %) partly cancels that.
+#   face, constant alpha = 5 + RS: T = 0.25619 s (+0.82 %), energy drift 2.56 % (FAILS 2 %);
+#     at H/dp = 20: T = 0.25539 s (+0.51 %), drift 1.54 %.
+#     DHGC-vs-constant still FAILS, at H/dp = 10 and 20: the discretisation is still softer
+#     than the continuum (+1.7 / +0.7 % modal), and alpha = 5's stiffening (0.6 / 0.3 % more than
+#     DHGC's in these runs) partly cancels that.
 #   fill (--set structures[0].clamp_nodes=fill), DHGC + RS: T = 0.2621 s (+3.15 %, FAILS 3 %);
 #     the error sits at the clamp (root rotation ~4e-3 rad, 3.5 % of the tip deflection: the fits
 #     of the particles within 2h of x = 0 straddle the root's jump in curvature).
