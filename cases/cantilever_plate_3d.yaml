@@ -3,7 +3,8 @@
 # Checks: TLSPH bending in 3D (F2nd with the 9-term basis, DHGC, RS): period and first peak of
 #   the tip against beam theory, energy conservation.
 # Set-up: the 2D case's plate (free length L = 0.2 m along x, thickness H = 0.02 m along z, root
-#   0.06 m clamped in a fixed base, SVK, rho = 1000, E = 2 MPa, nu = 0.3975) with a width
+#   0.06 m clamped in a fixed base (clamp_nodes: face: fixed nodes on the face x = 0, see the 2D
+#   case's header), SVK, rho = 1000, E = 2 MPa, nu = 0.3975) with a width
 #   b = 2 H = 0.04 m along y and free side faces; first-mode initial velocity
 #   v_z = V_f c_K f(x)/f(L), V_f = 0.01, c_K = 57.03 m/s (as in 2D, along the last axis).
 #   Width: 2 H, the narrow end of 2-4 H, so that the plate is a beam (b/L = 0.2) and the CI tier
@@ -20,11 +21,13 @@
 #     omega^2 = E H^2 k^4 / (12 rho), k = 1.875/L: omega = 22.693 rad/s, T = 0.2769 s,
 #     A = V_f c_K / omega = 0.02513 m.
 #   (The plane-strain plate value, T = 0.2541 s, lies 8.2 % below: the 3 % criterion tells them apart.)
-# Tiers: CI   --set time.end=0.45 (H/dp = 4: 52 x 8 x 4 = 1 664 particles, 14 700 steps, 1.6 periods;
-#             ~20 min here on a loaded machine, 3.5 min of CPU). Measured (0.45 s): period
-#             0.3012 s, +8.8 % (FAILS the 3 % bar: 4 particles through the thickness is one kernel
-#             support, under-resolved), first peak 0.02626 m, +4.5 % (passes), KE + strain energy
-#             within 1.74 %
+# Tiers: CI   --set time.end=0.45 (H/dp = 4: 40 x 8 x 4 + 32 face nodes = 1 312 particles, 14 700 steps, 1.6 periods;
+#             ~20 min here on a loaded machine, 3.5 min of CPU). Measured (0.45 s), with the face
+#             clamp (clamp_nodes: face, as the 2D case; 2026-12-14): period 0.28763 s, +3.87 %
+#             (FAILS the 3 % bar: 4 particles through the thickness is one kernel support,
+#             under-resolved), first peak 0.025340 m, +0.84 % (passes), KE + strain energy within
+#             1.81 %. With the filled root (--set structures[0].clamp_nodes=fill): period 0.3012 s,
+#             +8.8 %, first peak 0.02626 m, +4.5 %, energy within 1.74 %.
 #        full (this file, H/dp = 4, 1 s) and --set particles.dp=0.0025 (H/dp = 8, 13 000 particles,
 #             ~10x the CI cost per period: hours here) or 0.002 (H/dp = 10, the 2D CI resolution,
 #             26 000 particles: for a cluster)
@@ -40,6 +43,7 @@ structures:
     lo: [-0.06, -0.02, -0.01]
     hi: [0.2, 0.02, 0.01]
     material: {model: saint_venant_kirchhoff, rho0: 1000.0, E: 2.0e6, nu: 0.3975}
+    clamp_nodes: face
     clamps:
       - {lo: [-0.07, -0.03, -0.02], hi: [0.0, 0.03, 0.02]}
     initial_velocity: {kind: cantilever_mode, vf: 0.01, root: 0.0, length: 0.2, axis: 0}

@@ -93,13 +93,15 @@ def test_cantilever_3d_start(tmp_path):
     """The cheap part of the CI tier: 0.03 s of the 3D cantilever (H/dp = 4). The clamped root
     stays put, the first-mode velocity lifts the tip along z at about v_tip = V_f c_K, the plate
     stays symmetric across its width (no y momentum), KE + strain energy only decreases, by
-    less than 1 % (measured 0.76 %; 1.74 % over the whole CI tier, bar 2 % over 1 s)."""
+    less than 1 % (measured 0.81 % with the face clamp, 0.76 % with the filled root; 1.81 % over
+    the whole CI tier, bar 2 % over 1 s)."""
     out = tmp_path / "c3"
     assert run_parsph(CANTILEVER, "--out", out, "--quiet", "--set", "time.end=0.03") == 0
     _, _, s = read_state(str(newest(out)))
     sol = s["solid"]
     fixed = sol["fixed"] == 1
-    assert fixed.sum() == 12 * 8 * 4  # 0.06 m root / 0.005 m x 8 across x 4 through
+    assert fixed.sum() == 8 * 4  # the face clamp: 8 across x 4 through, on x = 0
+    assert np.all(sol["X"][fixed, 0] == 0.0) and np.all(sol["X"][~fixed, 0] > 0.0)
     assert np.array_equal(sol["x"][fixed], sol["X"][fixed])
     r = rows(out)
     t, z = col(r, "time"), col(r, "tip_z")
@@ -112,7 +114,7 @@ def test_cantilever_3d_start(tmp_path):
     assert np.abs(col(r, "solid_momentum_y")).max() < 1e-10 * scale
     e = col(r, "solid_kinetic_energy") + col(r, "strain_energy")
     assert np.all(np.diff(e) <= 1e-12 * e[0])                 # DHGC + RS only dissipate
-    assert np.abs(e / e[0] - 1).max() < 1e-2                    # measured: -0.76 % at 0.03 s
+    assert np.abs(e / e[0] - 1).max() < 1e-2                    # measured: -0.81 % at 0.03 s
 
 
 @pytest.fixture(scope="module")
@@ -124,9 +126,10 @@ def cantilever_ci(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured at H/dp = 4 (CI tier, 0.45 s): period 0.3012 s, "
-                   "+8.8 % against the beam value 0.2769 s (bar 3 %); 4 particles through the thickness, one kernel "
-                   "support: under-resolved (the 2D case is +3.15 % at H/dp = 10); H/dp = 8 not run here")
+@pytest.mark.xfail(strict=True, reason="measured at H/dp = 4 (CI tier, 0.45 s, face clamp): period 0.28763 s, "
+                   "+3.87 % against the beam value 0.2769 s (bar 3 %; the filled root: +8.8 %); 4 particles through "
+                   "the thickness, one kernel support: under-resolved (the 2D case is +1.46 % at H/dp = 10); H/dp = 8 "
+                   "not run here")
 def test_cantilever_3d_ci_tier_period(cantilever_ci):
     c = cantilever_ci["period within 3 % of 0.2769 s (beam, E)"]
     assert c["passed"], f"{c['value']} ({c['detail']})"
@@ -134,7 +137,7 @@ def test_cantilever_3d_ci_tier_period(cantilever_ci):
 
 @pytest.mark.slow
 def test_cantilever_3d_ci_tier_first_peak(cantilever_ci):
-    """Measured: 0.02626 m, +4.5 % (bar 5 %)."""
+    """Measured: 0.025340 m, +0.84 % (bar 5 %; the filled root: +4.5 %)."""
     c = cantilever_ci["first peak within 5 % of 0.02513 m"]
     assert c["passed"], f"{c['value']} ({c['detail']})"
 
