@@ -81,6 +81,14 @@ def stiffness(dp: float, scheme: str, alpha: float, clamp: str = "fill") -> np.n
     return linearise.stiffness(acc, X, np.flatnonzero(~fixed), 1e-7 * dp)
 
 
+def bending_mode(vec, shape):
+    """(index, overlaps) of the first bending mode among the eigenvectors ``vec`` (columns): the one
+    closest to the case's initial velocity shape (the lowest eigenvalue can be a spurious, nearly
+    zero-energy mode)."""
+    share = np.abs(np.conj(vec).T @ shape) / np.linalg.norm(vec, axis=0)
+    return int(np.argmax(share)), share
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hdp", type=int, nargs="+", default=[5, 10], help="particles across the thickness H/dp")
@@ -103,10 +111,7 @@ def main():
             else:
                 lam, vec = np.linalg.eigh(0.5 * (K + K.T))
                 extra = ""
-            # the first bending mode: the eigenvector closest to the case's initial velocity
-            # shape (the lowest eigenvalue can be a spurious, nearly zero-energy mode)
-            share = np.abs(np.conj(vec).T @ shape) / np.linalg.norm(vec, axis=0)
-            k = int(np.argmax(share))
+            k, share = bending_mode(vec, shape)
             lowest = int(np.argmin(lam.real))
             T = 2 * math.pi / math.sqrt(lam[k].real)
             if k != lowest:

@@ -399,8 +399,8 @@ class Case:
                     errs.append((f"structures[{k}].clamp_nodes", "face needs at least one clamp"))
                 try:
                     generate.clamp_faces(b.lo, b.hi, b.clamps, dp)
-                except ValueError as e:
-                    errs.append((f"structures[{k}].{str(e).split(':')[0]}", str(e).split(": ", 1)[1]))
+                except generate.ClampFaceError as e:
+                    errs.append((f"structures[{k}].clamps[{e.clamp}]", e.reason))
             iv = b.initial_velocity
             if iv.kind == "uniform":
                 errs += _vec_errors(f"structures[{k}].initial_velocity.value", iv.value, dim)

@@ -45,20 +45,32 @@ def lattice(lo, hi, dp) -> np.ndarray:
     return np.stack([g.ravel() for g in grids[::-1]], axis=1)
 
 
+def in_box(x, r) -> np.ndarray:
+    """Mask of the points x (n, dim) inside the closed box r.lo..r.hi (a clamp region)."""
+    return np.all((x >= np.asarray(r.lo)) & (x <= np.asarray(r.hi)), axis=1)
+
+
 def clamped(x, clamps) -> np.ndarray:
     """Mask of the points x (n, dim) inside any of the clamp regions (closed boxes lo..hi; face nodes
     of ``clamp_nodes: face`` lie on the boundary and count as inside)."""
     fixed = np.zeros(len(x), bool)
     for r in clamps:
-        fixed |= np.all((x >= np.asarray(r.lo)) & (x <= np.asarray(r.hi)), axis=1)
+        fixed |= in_box(x, r)
     return fixed
+
+
+class ClampFaceError(ValueError):
+    """A clamp that ``clamp_nodes: face`` cannot use: ``clamp`` its index, ``reason`` the text."""
+
+    def __init__(self, clamp: int, reason: str):
+        super().__init__(f"clamps[{clamp}]: {reason}")
+        self.clamp, self.reason = clamp, reason
 
 
 def clamp_faces(lo, hi, clamps, dp) -> list[tuple[int, float, int]]:
     """The interface planes of ``clamp_nodes: face``: per clamp box, the one box face that cuts the
     structure block [lo, hi] (strictly inside it along its axis), as (axis, coordinate, side) with
-    side +1 when the free part lies at larger coordinates. Raises ValueError (the message names the
-    clamp) when a clamp has no such face or several (a corner clamp), or when the face is not a
+    side +1 when the free part lies at larger coordinates. Raises ClampFaceError when a clamp has no such face or several (a corner clamp), or when the face is not a
     cell boundary of the block's lattice (lo + k dp): the first free layer must sit dp/2 from it."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     out = []
@@ -70,14 +82,14 @@ def clamp_faces(lo, hi, clamps, dp) -> list[tuple[int, float, int]]:
                 if lo[d] + 1e-9 < value < hi[d] - 1e-9:
                     faces.append((d, float(value), side))
         if len(faces) != 1:
-            raise ValueError(f"clamps[{c}]: clamp_nodes: face needs exactly one face of the clamp box inside the "
-                             f"structure block (the plane between clamped and free part); this clamp has "
-                             f"{len(faces)}" + (" (a corner clamp)" if faces else " (it covers the block or misses it)"))
+            raise ClampFaceError(c, "clamp_nodes: face needs exactly one face of the clamp box inside the structure "
+                                 f"block (the plane between clamped and free part); this clamp has {len(faces)}"
+                                 + (" (a corner clamp)" if faces else " (it covers the block or misses it)"))
         d, value, _ = faces[0]
         k = (value - lo[d]) / dp
         if abs(k - round(k)) > 1e-6:
-            raise ValueError(f"clamps[{c}]: with clamp_nodes: face the clamp face at coordinate {value:g} (axis {d}) "
-                             f"must be a cell boundary of the structure's lattice, lo + k dp = {lo[d]:g} + k * {dp:g}")
+            raise ClampFaceError(c, f"with clamp_nodes: face the clamp face at coordinate {value:g} (axis {d}) must "
+                                 f"be a cell boundary of the structure's lattice, lo + k dp = {lo[d]:g} + k * {dp:g}")
         out.append(faces[0])
     return out
 
@@ -104,8 +116,7 @@ def structure_points(spec, dp: float) -> np.ndarray:
     keep = ~clamped(x, spec.clamps)
     nodes = []
     for r, (d, value, side) in zip(spec.clamps, faces):
-        inside = np.all((x >= np.asarray(r.lo)) & (x <= np.asarray(r.hi)), axis=1)
-        layer = inside & (np.abs(x[:, d] - (value - side * 0.5 * dp)) < 0.25 * dp)
+        layer = in_box(x, r) & (np.abs(x[:, d] - (value - side * 0.5 * dp)) < 0.25 * dp)
         y = x[layer].copy()
         y[:, d] = value
         nodes.append(y)

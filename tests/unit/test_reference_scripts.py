@@ -15,6 +15,18 @@ def script(name):
     return mod
 
 
+def _modal_period(md, dp, clamp):
+    """The bending period of the linearised SPH cantilever, with the physics it rests on checked:
+    K symmetric (variational), every eigenvalue positive, the mode found by the case's shape."""
+    K = md.stiffness(dp, "f2nd", 0.0, clamp)
+    assert np.abs(K - K.T).max() < 1e-6 * np.abs(K).max()  # variational with either clamp
+    lam, vec = np.linalg.eigh(0.5 * (K + K.T))
+    assert lam.min() > 0.0  # no zero-energy or unstable mode
+    k, share = md.bending_mode(vec, md.bending_shape(dp, clamp))
+    assert share[k] > 0.9
+    return 2 * math.pi / math.sqrt(lam[k])
+
+
 def test_cantilever_continuum_is_slightly_softer_than_the_thin_plate_and_converges():
     fe = script("cantilever_plane_strain_fe")
     k = 1.875 / fe.L
@@ -32,23 +44,8 @@ def test_clamped_plate_continuum_deflects_more_than_the_thin_plate_formula():
 
 def test_linearised_sph_cantilever_is_variational_and_longer_than_the_continuum():
     md = script("cantilever_sph_modal")
-    dp = md.H / 5
-    K = md.stiffness(dp, "f2nd", 0.0)
-    assert np.abs(K - K.T).max() < 1e-6 * np.abs(K).max()
-    lam, vec = np.linalg.eigh(0.5 * (K + K.T))
-    share = np.abs(vec.T @ md.bending_shape(dp))
-    T = 2 * math.pi / math.sqrt(lam[np.argmax(share)])
-    assert share.max() > 0.9 and md.T_CONTINUUM < T < 1.15 * md.T_CONTINUUM  # +7.7 % measured (the clamp)
-
-
-def _modal_period(md, dp, clamp):
-    K = md.stiffness(dp, "f2nd", 0.0, clamp)
-    assert np.abs(K - K.T).max() < 1e-6 * np.abs(K).max()  # variational with either clamp
-    lam, vec = np.linalg.eigh(0.5 * (K + K.T))
-    assert lam.min() > 0.0  # no zero-energy or unstable mode
-    share = np.abs(vec.T @ md.bending_shape(dp, clamp))
-    assert share.max() > 0.9
-    return 2 * math.pi / math.sqrt(lam[np.argmax(share)])
+    T = _modal_period(md, md.H / 5, "fill")
+    assert md.T_CONTINUUM < T < 1.15 * md.T_CONTINUUM  # +7.7 % measured (the clamp)
 
 
 def test_face_clamp_halves_the_cantilever_clamp_error_and_stays_variational():
