@@ -11,15 +11,20 @@
 #   -6.85e-5 m; fluid pressure on the plate rho_f g H = 19 620 Pa.
 # The plate alone (cases/reference/hydrostatic_plate_static.py, 2026-12-14: static, no fluid, the
 #   same load as a body force): the plane-strain continuum deflects +2.8 % more than the thin-plate
-#   formula (shear, L/h = 20), the linearised SPH plate +26.4 % at 4 across and +9.9 % at 10 across
-#   (first order in dp: the clamps, as in case 2). So the full tier's 5 % criterion cannot pass
-#   until the clamp treatment improves, whatever the coupling does. The face clamp
-#   (clamp_nodes: face, case 2's) gives +16.0 % / +6.3 % statically (--clamp face), still above 5 %
-#   at 10 across. In this FSI case (CI tier, 2026-12-14, same code): mean deflection +13.4 %
-#   (fill +23.9 %), but the plate rings ~5x more (second-half range -9.4e-5 .. -6.0e-5 m against
-#   -8.8e-5 .. -8.1e-5; drift 29 % against 2.9 %) and the closest fluid particle comes to 0.63 dp
-#   (fill 1.00 dp): without the filled root the fluid in the corners at x = 0 and L misses the
-#   boundary particles below the side walls. So the case keeps clamp_nodes: fill.
+#   formula (shear, L/h = 20), the linearised SPH plate with the filled root (clamp_nodes: fill)
+#   +26.4 % at 4 across and +9.9 % at 10 across (first order in dp: the clamps, as in case 2).
+#   The face clamp (clamp_nodes: face, case 2's; this file since 2026-12-14) gives +16.0 % /
+#   +6.3 % statically (--clamp face): still above 5 % at 10 across, so the full tier's 5 %
+#   criterion cannot pass on the structure alone, whatever the coupling does.
+#   CI tier (4 across, 0.2 s, same code, 2026-12-14): mean deflection over t >= 0.1 s / its
+#   range / min fluid-structure distance / mean F_y on the plate:
+#     face (this file): -7.771e-5 m, +13.4 % / -7.97e-5 .. -7.51e-5 / 0.89 dp / -19 435 N/m (-0.9 %)
+#     fill:             -8.485e-5 m, +23.9 % / -8.76e-5 .. -8.15e-5 / 1.00 dp / -19 590 N/m
+#     face before its clamped part stood as walls for the fluid (generate.clamp_walls): +13.3 %,
+#       but the plate rang ~7x more (-9.39e-5 .. -5.98e-5, drift 29 %) and fluid came to 0.63 dp:
+#       the fluid in the corners at x = 0 and L had no boundary where the root used to be.
+#   With face, F_y on the plate is 0.9 % below the water's weight: the corner fluid also pushes
+#   on the clamp walls, which are not structure.
 # Tiers: CI   (this file, dp = 0.0125: 4 particles across the plate, 0.2 s; the criteria average
 #             over t >= 0.1 s; at 4 across they report, the full tier judges)
 #        full --set particles.dp=0.005 --set time.end=1.0 --set "report.criteria[0].window=[0.5]"
@@ -54,6 +59,7 @@ structures:
     lo: [-0.1, -0.05]
     hi: [1.1, 0.0]
     material: {model: saint_venant_kirchhoff, rho0: 2700.0, E: 67.5e9, nu: 0.34}
+    clamp_nodes: face    # u = 0 on the clamp faces x = 0 and L; the parts beyond are walls for the fluid
     clamps:
       - {lo: [-0.2, -0.1], hi: [0.0, 0.1]}
       - {lo: [1.0, -0.1], hi: [1.2, 0.1]}

@@ -8,6 +8,12 @@
 #   measured angle's second differences are mostly noise; 0.3 % amplitude loss at 1.214 s).
 # Sign of the roll: the data's sign convention against parsph's (counter-clockwise positive) is
 #   not documented in the source; it changes the phase, not the frequency criterion.
+# The plate turns with the tank (structures[0].clamped_to: tank; 2026-12-14). Before that its
+#   clamped root stayed fixed in space: the plate stood upright while the tank rolled +-4 deg
+#   around it (the root, at the roll axis, moved < 1.4 mm, which hid it). Every measurement
+#   below the next paragraph was made on that wrong set-up; they stay as the record of the
+#   boundary treatment, not of this case. The frequency criterion reads the tip in the tank's
+#   frame (probe tip_tank, output.probes[k].frame: the plate's deflection); tip is in space.
 # Thin plate: at dp = 0.002 the plate is two particles thick, thinner than the kernel support
 #   (4 dp): the thin-plate treatment is on automatically (parsph.fsi.thin; the run log says so).
 # Measured (dp = 0.002, 1 thread, 2026-12-14), min fluid-structure distance per 0.1 s window
@@ -76,6 +82,7 @@ structures:
     material: {model: saint_venant_kirchhoff, rho0: 1100.0, E: 6.0e6, nu: 0.49}
     clamps:
       - {lo: [0.29, -0.03], hi: [0.32, 0.0]}
+    clamped_to: tank     # the root turns with the tank (fixed in space before 2026-12-14)
 domain:
   lo: [-0.1, -0.1]
   hi: [0.71, 0.45]
@@ -85,12 +92,13 @@ output:
   snapshot_every: 0.05
   diagnostics_every: 20
   probes:
-    - {name: tip, point: [0.3045, 0.115], set: solid}
+    - {name: tip, point: [0.3045, 0.115], set: solid}                  # in space
+    - {name: tip_tank, point: [0.3045, 0.115], set: solid, frame: tank}  # seen from the tank: the deflection
 report:
   criteria:
     - name: dominant tip frequency over 1.5-5 s within 2 % of 1/1.214 Hz
       kind: dominant_frequency
-      column: tip_x
+      column: tip_tank_x
       frequency: 0.8237
       tolerance: 0.02
       t_min: 1.5

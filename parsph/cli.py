@@ -82,7 +82,8 @@ def _summary(case) -> str:
         cp = materials.c_p(s.material.E, s.material.nu, s.material.rho0)
         g, hg, alpha, rs = s.scheme
         lines.append(f"  structure '{s.name}': c_p = {cp:.4g} m/s, {g.upper()}, hourglass {hg}"
-                     + (f" (alpha = {alpha:g})" if hg == "constant" else "") + f", RS {'on' if rs else 'off'}")
+                     + (f" (alpha = {alpha:g})" if hg == "constant" else "") + f", RS {'on' if rs else 'off'}"
+                     + (f"; clamps carried by '{s.clamped_to}'" if s.clamped_to else ""))
         dts.append((f"structure '{s.name}'", case.time.cfl * case.h / cp))
     dt = min(d for _, d in dts) if dts else float("nan")
     n = len(data['gid'])

@@ -61,14 +61,38 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
         for lo, hi in solids_boxes:
             x = x[~np.all((x > lo - 1e-9) & (x < hi + 1e-9), axis=1)]
         blocks.append(generate.Block(b.name, FLUID, x))
+    # nor are walls: a plate root clamped in a tank's floor is the boundary there itself (both
+    # overlapped in cases 3 and 5 before 2026-12-14: 8 floor particles inside the root, a doubled
+    # boundary mass at the plate's foot). A face-clamped block's clamped part is not structure
+    # (generate.clamp_walls): walls may stand there.
+    def outside_structures(x):
+        for b in case.structures:
+            inside = np.all((x > np.asarray(b.lo) - 1e-9) & (x < np.asarray(b.hi) + 1e-9), axis=1)
+            if b.clamp_nodes == "face":
+                inside &= ~generate.clamped(x, b.clamps)
+            x = x[~inside]
+        return x
+
     for t in case.walls.tanks:
         nl = t.layers if t.layers is not None else layers_default
-        blocks.append(generate.Block(t.name, WALL, generate.tank_walls(t.lo, t.hi, dp, nl, t.open_top, case.up_axis)))
+        blocks.append(generate.Block(t.name, WALL, outside_structures(
+            generate.tank_walls(t.lo, t.hi, dp, nl, t.open_top, case.up_axis))))
     for b in case.walls.boxes:
-        blocks.append(generate.Block(b.name, WALL, generate.lattice(b.lo, b.hi, dp)))
+        blocks.append(generate.Block(b.name, WALL, outside_structures(generate.lattice(b.lo, b.hi, dp))))
     n_before_solids = len(blocks)
     for b in case.structures:
         blocks.append(generate.Block(b.name, SOLID, generate.structure_points(b, dp)))
+    if case.fluid_blocks:  # the clamped part of face-clamped blocks, as walls for the fluid
+        for b in case.structures:
+            x = generate.clamp_walls(b, dp)
+            # where walls already stand (a tank's floor, a wall box), they bound the fluid already
+            for lo, hi in [(np.asarray(w.lo), np.asarray(w.hi)) for w in case.walls.boxes]:
+                x = x[~np.all((x > lo - 1e-9) & (x < hi + 1e-9), axis=1)]
+            for t in case.walls.tanks:
+                nl = t.layers if t.layers is not None else layers_default
+                x = x[~generate.in_tank_walls(x, t.lo, t.hi, dp, nl, t.open_top, case.up_axis)]
+            if len(x):
+                blocks.append(generate.Block(clamp_wall_name(b), WALL, x))
     n = sum(b.n for b in blocks)
     data = {
         "gid": np.arange(n, dtype=np.int64),
@@ -106,6 +130,12 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
     data["F"][data["ptype"] == SOLID] = np.eye(dim)
     set_fluid_mass(data, rho0)
     return data, table
+
+
+def clamp_wall_name(structure) -> str:
+    """Name of the wall block that stands for a face-clamped structure's clamped part
+    (generate.clamp_walls); a carried clamp (clamped_to) carries it too."""
+    return f"{structure.name}_clamp"
 
 
 def set_fluid_mass(data: dict, rho0: float) -> None:
@@ -201,6 +231,9 @@ class Simulation:
         else:
             data["xb"] = data["x"].copy()
         self.motions = self._build_motions(case, case_dir)
+        self.mounted = self._build_mounted(case, data)
+        self._mounted_t = self.t
+        self._mounted_rows = (-1, [])  # (self.builds when found, rows per entry of self.mounted)
         axis = case.parallel.axis if case.parallel.axis is not None else default_axis(self.domain_lo, self.domain_hi)
         self.slabs = Slabs(self.comm.size, axis, self.domain_lo[axis], self.r_list,
                            self.domain_hi[axis] - self.domain_lo[axis])
@@ -243,6 +276,7 @@ class Simulation:
         self._fault = tuple(int(v) for v in f.split(":")) if f else None
         self.build_neighbours(from_checkpoint=True)
         self._apply_motions(self.t)
+        self._apply_mounted(self.t)
         eos.update_fluid_pressure(self.store.rho, self.store.p, self.store.ptype, self.store.n, self.c2, self.rho0)
         self.device = None  # CUDA backend: the state lives on the GPU between host syncs (parsph.cuda)
         if case.run.backend == "cuda":
@@ -288,11 +322,53 @@ class Simulation:
             out.append([motion, first, first + count, removed])
         return out
 
+    def _build_mounted(self, case, data) -> list:
+        """[(index into self.motions, gids)] of the clamped particles that a moving wall group
+        carries (structures[k].clamped_to), in gid order."""
+        out = []
+        for k, st in enumerate(case.structures):
+            if st.clamped_to is None:
+                continue
+            mi = [i for i, m in enumerate(case.walls.motions) if m.group == st.clamped_to][0]
+            sel = (data["ptype"] == SOLID) & (data["body"] == k) & (data["fixed"] != 0)
+            for name, kind, first, count in self.blocks:
+                if kind == "wall" and name == clamp_wall_name(st):
+                    sel |= (data["gid"] >= first) & (data["gid"] < first + count)
+            out.append((mi, np.sort(data["gid"][sel])))
+        return out
+
+    def _apply_mounted(self, t: float) -> None:
+        """Clamped particles carried by a moving wall group (structures[k].clamped_to): x, v and
+        aw of the group's rigid motion at time t from their reference positions X, owned and ghosts.
+        The structure's free particles follow through the TLSPH forces. Single-rate steps call it
+        with the walls (_apply_motions); multi-rate steps at every structure sub-stage, so that the
+        clamp moves continuously under the sub-cycled plate and vbar is its mean velocity.
+        Remembers t for the re-application after a list build."""
+        self._mounted_t = t
+        if not self.mounted:
+            return
+        s = self.store
+        if self._mounted_rows[0] != self.builds:  # rows change only at list builds (reorder, ghosts)
+            self._mounted_rows = (self.builds, [np.flatnonzero(np.isin(s.gid, gids)) for _, gids in self.mounted])
+        for (mi, _), rows in zip(self.mounted, self._mounted_rows[1]):
+            if rows.size == 0:
+                continue
+            x = np.empty((rows.size, self.dim))
+            v = np.empty_like(x)
+            a = np.empty_like(x)
+            self.motions[mi][0].apply(s.X[rows], t, x, v, a)
+            s.x[rows] = x
+            s.v[rows] = v
+            s.aw[rows] = a
+
     def _apply_motions(self, t: float) -> None:
         """Positions, velocities and accelerations (aw) of every moving group at time t, owned and ghosts.
         Remembers t: a neighbour-list build re-applies the motions at the pose the walls were last
-        given (the predictor's t + dt/2 when the build falls between predictor and corrector)."""
+        given (the predictor's t + dt/2 when the build falls between predictor and corrector).
+        Single-rate steps move the clamps that the groups carry with them (_apply_mounted)."""
         self._motion_t = t
+        if not self.subcycle:
+            self._apply_mounted(t)
         s = self.store
         for motion, lo, hi, removed in self.motions:
             if removed:
@@ -497,6 +573,7 @@ class Simulation:
             # Before 2026-12-14 this used the step's start time t, which put the walls back at t for
             # the corrector's rates whenever the build fell between predictor and corrector
             self._apply_motions(self._motion_t)
+            self._apply_mounted(self._mounted_t)
 
     def rates(self, push_history: bool = False) -> None:
         """Fluid rates (with the coupling force on the structures), then structure rates
@@ -720,12 +797,18 @@ class Simulation:
                                    "or raise fsi.max_substeps")
             h = dt / nsub
             self.substeps = nsub
-            for _ in range(nsub):
+            for k in range(nsub):
+                if self.mounted:  # carried clamps at the sub-stage times (_apply_mounted)
+                    self._apply_mounted(self.t + k * h)
                 integrator.save_rows(s.x, s.v, s.x0, s.v0, rows)
                 self.structure_rates(push_history=True)
                 integrator.predict_rows(s.x, s.v, s.x0, s.v0, s.a, s.fixed, rows, h)
+                if self.mounted:
+                    self._apply_mounted(self.t + (k + 0.5) * h)
                 self.structure_rates()
                 integrator.correct_rows(s.x, s.v, s.x0, s.v0, s.a, s.fixed, rows, h)
+            if self.mounted:
+                self._apply_mounted(self.t + dt)
             if dt > 0:
                 s.vbar[rows] = (s.x[rows] - xs0) / dt
                 if c.fsi.structure_acceleration:  # off by default: see Fsi.structure_acceleration
@@ -802,6 +885,10 @@ class Simulation:
                 loc["fsi_force"] = (s.m[sol, None] * s.afsi[sol]).sum(axis=0)
                 dmin, where = coupling.closest_fluid(s.x, s.ptype, s.gid, nl.start, nl.nbr, n, self.comm)
         out = diagnostics.reduce(self.comm, loc)
+        for k, pr in enumerate(self.case.output.probes):
+            if pr.frame is not None and f"probe{k}" in out:  # in the moving group's own frame (Probe.frame)
+                mo = [m for m, mc in zip(self.motions, self.case.walls.motions) if mc.group == pr.frame][0][0]
+                out[f"probe{k}"] = mo.to_reference(np.asarray(out[f"probe{k}"], float), self.t)
         if self.has_fluid and self.bodies:
             out["min_fs_distance"], out["min_fs_position"] = dmin, where  # reduced already
         return out

@@ -34,3 +34,31 @@ def newest(out, sub="checkpoints"):
 @pytest.fixture
 def smoke_case():
     return CASES / "smoke_2d.yaml"
+
+
+# a small rolling tank with a stiff plate clamped in its floor and carried by it
+# (structures[0].clamped_to), sub-cycled ~30x: tests/unit/test_mounted_clamp.py, tests/mpi
+MOUNTED_ROLLING_TANK = """
+case: {name: mounted_plate_fsi}
+dim: 2
+particles: {dp: 0.01}
+fluid: {u_ref: 1.5}
+fluid_blocks:
+  - {name: left, lo: [0.0, 0.0], hi: [0.13, 0.06]}
+  - {name: right, lo: [0.17, 0.0], hi: [0.3, 0.06]}
+walls:
+  tanks:
+    - {name: tank, lo: [0.0, 0.0], hi: [0.3, 0.15], open_top: false}
+  motions:
+    - {group: tank, kind: rotation, angle: "8 * sin(2 * pi * t / 0.5)", unit: deg, center: [0.15, 0.0]}
+structures:
+  - name: plate
+    lo: [0.13, -0.03]
+    hi: [0.17, 0.05]
+    material: {model: saint_venant_kirchhoff, rho0: 1100.0, E: 2.0e8, nu: 0.3}
+    clamps:
+      - {lo: [0.1, -0.04], hi: [0.2, 0.0]}
+    clamped_to: tank
+time: {end: 0.01}
+output: {snapshot_every: 0.01, diagnostics_every: 5}
+"""

@@ -494,6 +494,14 @@ class Motion:
         parts = (pad(self.center), R.ravel(), w, al, pad(k.d), pad(k.d_dot), pad(k.d_ddot))
         return tuple(float(f) for f in np.concatenate(parts))
 
+    def to_reference(self, x, t: float) -> np.ndarray:
+        """The inverse of the motion at time t: the point (or rows) x in the group's own frame,
+        X0 = c + R^T (x - c - d), so that apply(to_reference(x, t), t) = x (the rigid group's
+        reference pose; e.g. a plate tip relative to a rolling tank)."""
+        k = self.kinematics(t)
+        c = self.center
+        return c + (np.asarray(x, float) - c - np.asarray(k.d, float)) @ np.asarray(k.R, float)
+
     def apply(self, X0, t: float, x_out, v_out=None, a_out=None) -> Kinematics:
         """Set positions, velocities and accelerations of the group from reference positions X0.
 

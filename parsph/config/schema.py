@@ -200,7 +200,12 @@ class Structure:
                                                  "(u = 0 where it holds; about half the clamp error of fill on a "
                                                  "cantilever, see parsph.particles.generate.structure_points). "
                                                  "face needs each clamp to cut the block with one face on a cell "
-                                                 "boundary of the lattice")
+                                                 "boundary of the lattice; with fluid in the case, the clamped part "
+                                                 "of the block becomes the wall block '<name>_clamp' for the fluid "
+                                                 "(generate.clamp_walls)")
+    clamped_to: Optional[str] = param(None, example="tank", help="a moving wall group (walls.motions[k].group) that "
+                                      "carries the clamped particles: they follow its rigid motion (a plate "
+                                      "mounted in a rolling tank). Default: the clamps are fixed in space")
     initial_velocity: InitialVelocity = param(factory=InitialVelocity, help="initial velocity field")
     preset: Literal["enhanced", "original"] = param("enhanced", help="enhanced: F2nd + DHGC + RS (Zhan, Luo & Khayyer "
                                                      "2025); original: F1st, no hourglass control, no RS. "
@@ -273,6 +278,9 @@ class Probe:
     point: tuple[float, ...] = param(required=True, example=(0.2, 0.01), unit="m",
                                      help="follows the particle nearest to this point at t = 0")
     set: Literal["solid", "fluid", "wall"] = param("solid", help="particle set to pick the particle from")
+    frame: Optional[str] = param(None, example="tank", help="a moving wall group (walls.motions[k].group): record "
+                                 "the position in that group's own frame (its t = 0 pose), e.g. the tip of a plate "
+                                 "in a rolling tank relative to the tank. Default: the global frame")
 
 
 @dataclass(frozen=True)
@@ -366,6 +374,27 @@ class Case:
                     f"stiffness is non-symmetric and has growing (flutter) modes whatever the time step. On case "
                     f"2's cantilever at H/dp = 10 they grow at 185 /s with alpha = 5 and the run blows up by "
                     f"t = 0.02-0.07 s (constant or DHGC); RS damps them. Keep riemann: true (the enhanced preset).")
+        # a clamp that touches a moving wall group but is not carried by it stays fixed in space
+        # (case 3's plate did so until 2026-12-14, its tank rolling around it)
+        dp = self.particles.dp
+        boxes = {b.name: (b.lo, b.hi) for b in self.walls.boxes}
+        for t in self.walls.tanks:
+            nl = t.layers if t.layers is not None else math.ceil(2.0 * self.particles.h_over_dp - 1e-9)
+            boxes[t.name] = (tuple(v - nl * dp for v in t.lo), tuple(v + nl * dp for v in t.hi))
+        for k, b in enumerate(self.structures):
+            if b.clamped_to is not None:
+                continue
+            for mo in self.walls.motions:
+                if mo.group not in boxes:
+                    continue
+                glo, ghi = boxes[mo.group]
+                dim = len(b.lo)
+                touch = any(all(max(b.lo[d], r.lo[d], glo[d]) < min(b.hi[d], r.hi[d], ghi[d]) for d in range(dim))
+                            for r in b.clamps)
+                if touch:
+                    out.append(f"structures[{k}] ('{b.name}'): a clamp lies in the moving wall group "
+                               f"'{mo.group}' but is not carried by it, so it stays fixed in space while the group "
+                               f"moves; if the structure is mounted there, set structures[{k}].clamped_to: {mo.group}")
         return out
 
     def __post_init__(self):
@@ -437,6 +466,24 @@ class Case:
                                  "(formulas) or series"))
                 elif mo.displacement is not None:
                     errs += _vec_errors(f"{where}.displacement", mo.displacement, dim)
+        moving = [mo.group for mo in self.walls.motions]
+        known = ", ".join(moving) or "none (walls.motions is empty)"
+        for k, b in enumerate(self.structures):
+            if b.clamped_to is not None:
+                if b.clamped_to not in moving:
+                    errs.append((f"structures[{k}].clamped_to", f"no moving wall group named '{b.clamped_to}'; "
+                                 f"moving groups: {known}"))
+                elif not b.clamps:
+                    errs.append((f"structures[{k}].clamped_to", "the structure has no clamps to carry"))
+                else:
+                    until = [mo.until for mo in self.walls.motions if mo.group == b.clamped_to][0]
+                    if until is not None:
+                        errs.append((f"structures[{k}].clamped_to", f"group '{b.clamped_to}' is removed at "
+                                     f"t = {until:g} s (walls.motions until): its clamps would be left behind"))
+        for k, pr in enumerate(self.output.probes):
+            if pr.frame is not None and pr.frame not in moving:
+                errs.append((f"output.probes[{k}].frame", f"no moving wall group named '{pr.frame}'; moving groups: "
+                             f"{known}"))
         if any("must be larger" in m or "components" in m for _, m in errs):
             return errs  # the containment checks below need well-formed boxes
         # every fluid block must sit inside some tank (when tanks exist)

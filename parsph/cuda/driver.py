@@ -42,7 +42,8 @@ at the start of the step where the CPU removes it, ``download``, the CPU's
 ``Simulation.ensure_neighbours(step_start=True)`` (removal, list build, motions at t), then
 ``upload``, which builds the device list from the new xb (no displacement check).
 
-Not on the device (the stepper refuses such cases with NotImplementedError): thin plates; and
+Not on the device (the stepper refuses such cases with NotImplementedError): thin plates; clamps
+carried by a moving wall group (structures[k].clamped_to); and
 diagnostics/health/snapshots, which the caller does on the CPU after ``download``.
 
 Several ranks (one GPU per rank, ``select_gpu``: the rank's index on its node modulo the visible
@@ -315,6 +316,10 @@ class DeviceStepper:
         if getattr(sim, "thin", None):
             raise NotImplementedError("thin plates (parsph.fsi.thin: plate geometry and list culling run on the host) "
                                       "are not available on the CUDA backend yet; set structures[k].thin: false")
+        if getattr(sim, "mounted", None):
+            raise NotImplementedError("clamps carried by a moving wall group (structures[k].clamped_to: the clamp "
+                                      "moves at every structure sub-stage, on the host) are not available on the "
+                                      "CUDA backend yet; use run.backend: cpu")
         self.sim = sim
         self.reorder = reorder
         self.dim = sim.dim

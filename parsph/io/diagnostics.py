@@ -13,7 +13,8 @@ Columns (SI, per unit depth in 2D):
   with fluid and structures: fsi_force_<axis> (the fluid's force on all structures, N per unit
   depth in 2D), min_fs_distance (smallest fluid-structure particle distance, m) and
   min_fs_<axis> (where: the fluid particle of that pair; ties to the lower gids);
-  per probe: <name>_<axis>, the position of the probed particle.
+  per probe: <name>_<axis>, the position of the probed particle (in a moving wall group's own
+  frame for a probe with ``frame``: Simulation.diagnostics transforms it after the reduction).
 """
 from __future__ import annotations
 

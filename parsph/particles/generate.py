@@ -123,8 +123,27 @@ def structure_points(spec, dp: float) -> np.ndarray:
     return np.concatenate([x[keep]] + nodes)
 
 
-def tank_walls(lo, hi, dp, layers: int, open_top: bool, up_axis: int) -> np.ndarray:
-    """Wall particles of a tank whose inner (fluid) box is [lo, hi]."""
+def clamp_walls(spec, dp: float) -> np.ndarray:
+    """Wall particles that stand for the clamped part of a ``clamp_nodes: face`` block, where the
+    fluid needs it: the lattice points of the block inside its clamp boxes (empty for ``fill``,
+    whose clamped particles are part of the structure and bound the fluid themselves).
+
+    The face clamp leaves the block's clamped lattice out of the structure, so a fluid next to the
+    clamp face (water on a plate clamped under the tank's side walls, case 4) would find no boundary
+    in the corner the root used to fill: at 4 particles across, case 4's plate then rang 7x more
+    (range of the mid-span deflection over 0.1..0.2 s 3.4e-5 m; fill 0.61e-5) and fluid came to
+    0.63 dp of it (fill 1.00 dp). With these walls (the base the plate is clamped in, as the fluid
+    sees it): range 0.47e-5 m, 0.89 dp, mean deflection unchanged (+13.4 % against the thin-plate
+    value; fill +23.9 %). They are not structure particles, so the TLSPH equations and the face
+    nodes are unchanged."""
+    if getattr(spec, "clamp_nodes", "fill") != "face" or not spec.clamps:
+        return np.zeros((0, len(spec.lo)))
+    x = lattice(spec.lo, spec.hi, dp)
+    return x[clamped(x, spec.clamps)]
+
+
+def _tank_boxes(lo, hi, dp, layers: int, open_top: bool, up_axis: int):
+    """(inner lo, inner hi snapped to the lattice, outer lo, outer hi) of a tank's wall layers."""
     lo = np.asarray(lo, float)
     hi = np.asarray(hi, float)
     # snap the inner box to the lattice so that walls sit exactly dp/2 + k dp outside it
@@ -133,9 +152,21 @@ def tank_walls(lo, hi, dp, layers: int, open_top: bool, up_axis: int) -> np.ndar
     ohi = hi_in + layers * dp
     if open_top:
         ohi[up_axis] = hi_in[up_axis]
+    return lo, hi_in, olo, ohi
+
+
+def in_tank_walls(x, lo, hi, dp, layers: int, open_top: bool, up_axis: int) -> np.ndarray:
+    """Mask of the points x inside the wall layers of a tank whose inner (fluid) box is [lo, hi]."""
+    lo, hi_in, olo, ohi = _tank_boxes(lo, hi, dp, layers, open_top, up_axis)
+    outer = np.all((x > olo - 1e-9) & (x < ohi + 1e-9), axis=1)
+    return outer & ~np.all((x > lo) & (x < hi_in), axis=1)
+
+
+def tank_walls(lo, hi, dp, layers: int, open_top: bool, up_axis: int) -> np.ndarray:
+    """Wall particles of a tank whose inner (fluid) box is [lo, hi]."""
+    _, _, olo, ohi = _tank_boxes(lo, hi, dp, layers, open_top, up_axis)
     x = lattice(olo, ohi, dp)
-    inside = np.all((x > lo) & (x < hi_in), axis=1)
-    return x[~inside]
+    return x[in_tank_walls(x, lo, hi, dp, layers, open_top, up_axis)]
 
 
 def hydrostatic_density(x, lo, hi, rho0, c0, gvec) -> np.ndarray:

@@ -61,7 +61,8 @@ class Body:
               "dynamic": "DHGC"}[self.hg_kind]
         return (f"structure '{self.spec.name}': {self.spec.material.model}, E = {self.E:g} Pa, nu = "
                 f"{self.spec.material.nu:g}, rho0 = {self.rho0:g}, c_p = {self.c_p:.4g} m/s; "
-                f"{self.gradient.upper()}, {hg}, RS {'on' if self.riemann else 'off'}")
+                f"{self.gradient.upper()}, {hg}, RS {'on' if self.riemann else 'off'}"
+                + (f"; clamps carried by '{self.spec.clamped_to}'" if getattr(self.spec, "clamped_to", None) else ""))
 
 
 def gid_sorted_reference(X, gid, h, n_rows):

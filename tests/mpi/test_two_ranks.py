@@ -250,3 +250,28 @@ def test_thin_plate_two_ranks_bitwise(tmp_path):
         for f in STATE_FIELDS:
             if f in sa[name]:
                 assert np.array_equal(sa[name][f], sb[name][f]), (name, f)
+
+
+def test_carried_clamp_two_ranks_bitwise(tmp_path):
+    """A plate clamped in a rolling tank's floor and carried by it (structures[0].clamped_to),
+    sub-cycled, cut by the slab boundary: the clamp's pose is motion(X, t) on owned and ghost rows
+    alike, so the state is identical to the last bit."""
+    from conftest import MOUNTED_ROLLING_TANK
+
+    case = tmp_path / "case.yaml"
+    case.write_text(MOUNTED_ROLLING_TANK)
+    args = ["--set", "parallel.axis=0", "--set", "time.end=0.02"]
+    r1 = run_case(case, args, tmp_path / "one", 1)
+    assert r1.returncode == 0, r1.stderr
+    r2 = run_case(case, args, tmp_path / "two", 2)
+    assert r2.returncode == 0, r2.stderr
+    m = re.search(r"cuts \[([-0-9.e]+)\], owned per rank \[(\d+), (\d+)\]", r2.stdout)
+    assert m and 0.13 < float(m.group(1)) < 0.17, r2.stdout  # through the plate
+    _, ca, sa = read_state(str(newest(tmp_path / "one")))
+    _, cb, sb = read_state(str(newest(tmp_path / "two")))
+    assert ca["step"] == cb["step"] >= 20
+    assert not np.array_equal(sa["solid"]["x"], sa["solid"]["X"])  # the clamp moved
+    for name in ("fluid", "wall", "solid"):
+        for f in STATE_FIELDS:
+            if f in sa[name]:
+                assert np.array_equal(sa[name][f], sb[name][f]), (name, f)

@@ -28,7 +28,9 @@ def test_hydrostatic_plate_coarse_fluid_load(tmp_path):
     """Case 4 at dp = 0.025 (the plate 2 particles thick, so thin-plate treated), 0.1 s: the
     vertical fluid force on the plate averaged over 0.05..0.1 s is the water's weight
     rho_f g H L = 19 620 N/m within 2 % (VALIDATION.md: fluid pressure on the plate within 2 % of
-    rho_f g H; measured +0.74 %), and no fluid comes within 0.5 dp of the plate."""
+    rho_f g H; measured -1.03 % with the face clamp, +0.74 % with the filled root before
+    2026-12-14: the corner fluid now also pushes on the clamp walls), and no fluid comes within
+    0.5 dp of the plate (measured 0.91 dp)."""
     out = tmp_path / "run"
     assert run_parsph(CASES / "hydrostatic_plate_2d.yaml", "--out", out, "--quiet", "--set", "particles.dp=0.025",
                       "--set", "time.end=0.1") == 0

@@ -445,6 +445,40 @@ def test_face_clamp_puts_one_fixed_node_layer_on_the_clamp_face(tmp_path):
     assert np.allclose(data["V0"][fixed], 0.004 ** 2)
 
 
+def test_face_clamp_stands_for_its_clamped_part_as_walls_when_there_is_fluid(tmp_path):
+    """With fluid in the case, the clamped lattice that the face clamp leaves out of the structure
+    becomes a wall block '<name>_clamp' (generate.clamp_walls): exactly the block's lattice points
+    inside the clamp (5 x 5 here), after the structures in gid order; none without fluid or with
+    fill, whose clamped particles are structure particles."""
+    from parsph.config.schema import Case
+    from parsph.particles.fields import SOLID, WALL
+    from parsph.particles.generate import lattice
+    from parsph.simulation import generate_particles
+
+    water = """fluid: {u_ref: 1.0}
+fluid_blocks:
+  - {name: water, lo: [0.0, 0.01], hi: [0.1, 0.05]}"""
+    data, table = generate_particles(load_case(str(_plate_case(tmp_path, 0.0, water)), Case))
+    assert [(n, kind) for n, kind, _, _ in table] == [("water", "fluid"), ("plate", "solid"), ("plate_clamp", "wall")]
+    w = data["ptype"] == WALL
+    grid = lattice((-0.02, -0.01), (0.1, 0.01), 0.004)
+    assert np.array_equal(data["x"][w], grid[grid[:, 0] < 0])
+    assert np.array_equal(data["X"][w], data["x"][w]) and (data["fixed"][w] == 0).all()
+    assert (data["ptype"] == SOLID).sum() == 25 * 5 + 5  # the structure is unchanged: free lattice + face nodes
+    # where a wall box stands already (here the lower half of the clamp), no second wall
+    base = water + "\nwalls:\n  boxes:\n    - {name: base, lo: [-0.02, -0.01], hi: [0.0, 0.0]}"
+    data, _ = generate_particles(load_case(str(_plate_case(tmp_path, 0.0, base)), Case))
+    w = data["ptype"] == WALL
+    below, above = grid[(grid[:, 0] < 0) & (grid[:, 1] < 0)], grid[(grid[:, 0] < 0) & (grid[:, 1] > 0)]
+    assert np.array_equal(data["x"][w], np.concatenate([below, above]))  # the box's 10, then the clamp's other 15
+    for extra, fill in ((water, "fill"), ("", "face")):
+        path = _plate_case(tmp_path, 0.0, extra)
+        if fill == "fill":
+            path.write_text(path.read_text().replace("clamp_nodes: face", "clamp_nodes: fill"))
+        data, table = generate_particles(load_case(str(path), Case))
+        assert not (data["ptype"] == WALL).any(), fill
+
+
 @pytest.mark.parametrize("hi_x, words", [(0.001, "cell boundary"), (0.2, "exactly one face")])
 def test_face_clamp_geometry_errors_are_config_errors(tmp_path, hi_x, words):
     from parsph.config.schema import Case
@@ -452,3 +486,38 @@ def test_face_clamp_geometry_errors_are_config_errors(tmp_path, hi_x, words):
     with pytest.raises(ConfigError) as e:
         load_case(str(_plate_case(tmp_path, hi_x)), Case)
     assert words in str(e.value) and "structures[0].clamps[0]" in str(e.value)
+
+
+def test_walls_are_not_generated_inside_structures(tmp_path):
+    """A plate root clamped in a tank's floor bounds the fluid there itself: the tank's wall
+    lattice skips the structure's block (before 2026-12-14 cases 3 and 5 had 8 floor particles
+    inside the root, a doubled boundary at the plate's foot), and nothing else of it changes."""
+    from parsph.config.schema import Case
+    from parsph.particles.fields import SOLID, WALL
+    from parsph.particles.generate import tank_walls
+    from parsph.simulation import generate_particles
+
+    p = tmp_path / "tank.yaml"
+    p.write_text("""
+case: {name: root_in_floor}
+dim: 2
+particles: {dp: 0.01}
+fluid: {u_ref: 1.0}
+fluid_blocks:
+  - {name: left, lo: [0.0, 0.0], hi: [0.1, 0.05]}
+  - {name: right, lo: [0.12, 0.0], hi: [0.3, 0.05]}
+walls:
+  tanks:
+    - {name: tank, lo: [0.0, 0.0], hi: [0.3, 0.1], open_top: false}
+structures:
+  - {name: plate, lo: [0.1, -0.04], hi: [0.12, 0.06], clamps: [{lo: [0.0, -0.05], hi: [0.3, 0.0]}],
+     material: {model: saint_venant_kirchhoff, rho0: 1000.0, E: 1.0e6, nu: 0.3}}
+time: {end: 0.001}
+""")
+    data, _ = generate_particles(load_case(str(p), Case))
+    x, w = data["x"], data["ptype"] == WALL
+    full = tank_walls((0.0, 0.0), (0.3, 0.1), 0.01, 4, False, 1)
+    root = np.all((full > (0.1, -0.04)) & (full < (0.12, 0.06)), axis=1)
+    assert root.sum() == 8  # 2 columns x 4 floor layers
+    assert np.array_equal(x[w], full[~root])
+    assert (data["fixed"][data["ptype"] == SOLID] == 1).sum() == 8  # the root itself is the structure's

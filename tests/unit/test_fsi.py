@@ -51,7 +51,7 @@ def test_column_on_rigid_plate_pushes_with_its_weight(tmp_path):
     the vertical coupling force averaged over 0.05..0.25 s (six acoustic periods 4H/c_f of the
     column's ringing) equals the water's weight within 1 % (VALIDATION.md coupling test)."""
     sim = sim_of("hydrostatic_plate_2d.yaml", tmp_path, "particles.dp=0.025", "fluid_blocks[0].hi=[1.0, 0.5]",
-                 "structures[0].clamps[0].hi=[1.2, 0.1]", "time.end=0.25")
+                 "structures[0].clamps[0].hi=[1.2, 0.1]", "structures[0].clamp_nodes=fill", "time.end=0.25")
     s = sim.store
     weight = float(s.m[s.ptype == FLUID].sum()) * 9.81
     sol = s.ptype == SOLID

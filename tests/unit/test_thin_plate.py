@@ -207,7 +207,8 @@ def test_two_levels_kept_apart_with_the_hydrostatic_difference(tmp_path):
     """The VALIDATION.md thin-plate test at T = 2 dp < 2h: with the treatment the mean horizontal
     force over 0.1..0.2 s is rho g (H1^2 - H2^2)/2 = 147.15 N/m within 3 % (measured -2.1 %), no
     fluid comes closer than 0.5 dp to the plate and no particle changes side; the plain moving-wall
-    treatment (thin: false) lets fluid into the plate (closer than 0.1 dp: measured 0.07 dp)."""
+    treatment (thin: false) lets fluid into the plate (closer than 0.25 dp: measured 0.19 dp; 0.07 dp
+    while the tank's floor overlapped the plate's root, before 2026-12-14)."""
     out = tmp_path / "thin"
     assert run_parsph(CASES / TWO_LEVELS, "--out", out, "--quiet", "--set", "time.end=0.2") == 0
     F, dmin = _force_and_distance(out)
@@ -222,4 +223,4 @@ def test_two_levels_kept_apart_with_the_hydrostatic_difference(tmp_path):
     assert run_parsph(CASES / TWO_LEVELS, "--out", plain, "--quiet", "--set", "time.end=0.2",
                       "--set", "structures[0].thin=false") == 0
     _, dmin_plain = _force_and_distance(plain)
-    assert dmin_plain < 0.001, dmin_plain
+    assert dmin_plain < 0.0025, dmin_plain
