@@ -15,7 +15,8 @@
 #   +26.4 % at 4 across and +9.9 % at 10 across (first order in dp: the clamps, as in case 2).
 #   The face clamp (clamp_nodes: face, case 2's; this file since 2026-12-14) gives +16.0 % /
 #   +6.3 % statically (--clamp face): still above 5 % at 10 across, so the full tier's 5 %
-#   criterion cannot pass on the structure alone, whatever the coupling does.
+#   criterion cannot pass on the structure alone, whatever the coupling does. At 5 across
+#   (--hdp 5): face +12.1 %, fill +20.2 %, so the 10 %-at-5 criterion cannot pass either.
 #   CI tier (4 across, 0.2 s, same code, 2026-12-14): mean deflection over t >= 0.1 s / its
 #   range / min fluid-structure distance / mean F_y on the plate:
 #     face (this file): -7.771e-5 m, +13.4 % / -7.97e-5 .. -7.51e-5 / 0.89 dp / -19 435 N/m (-0.9 %)

@@ -43,9 +43,10 @@ def test_hydrostatic_plate_coarse_fluid_load(tmp_path):
 
 def test_rolling_tank_coarse_stays_stable(tmp_path):
     """Case 3, coarse, 0.1 s of roll: with the added-mass limit the coupling force on the plate
-    stays small (|F_x| < 20 N/m; measured 3.2 N/m at most), no fluid enters the plate (min
-    distance > 0.5 dp; measured 0.79 dp) and the fluid mass is conserved exactly. The oil is two
-    blocks ending at the plate's faces, as in the case file."""
+    stays small (|F_x| < 20 N/m; measured 2.2 N/m at most with the plate carried by the tank,
+    3.2 N/m before 2026-12-14 when its root stayed fixed in space), no fluid enters the plate (min
+    distance > 0.5 dp; measured 0.88 dp, was 0.79 dp) and the fluid mass is conserved exactly. The
+    oil is two blocks ending at the plate's faces, as in the case file."""
     out = tmp_path / "run"
     assert run_parsph(CASES / "rolling_tank_plate_2d.yaml", "--out", out, "--quiet", *ROLLING_COARSE) == 0
     d = diag(out)
