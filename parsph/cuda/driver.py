@@ -42,8 +42,11 @@ at the start of the step where the CPU removes it, ``download``, the CPU's
 ``Simulation.ensure_neighbours(step_start=True)`` (removal, list build, motions at t), then
 ``upload``, which builds the device list from the new xb (no displacement check).
 
-Not on the device (the stepper refuses such cases with NotImplementedError): thin plates; clamps
-carried by a moving wall group (structures[k].clamped_to); and
+Clamps carried by a moving wall group (structures[k].clamped_to) move by ``k_rigid_mounted`` at the
+CPU's times (Simulation._apply_mounted), selected by a per-row tag ``mnt`` (the entry of
+Simulation.mounted + 1, 0 elsewhere) that follows the device's row order.
+
+Not on the device (the stepper refuses such cases with NotImplementedError): thin plates; and
 diagnostics/health/snapshots, which the caller does on the CPU after ``download``.
 
 Several ranks (one GPU per rank, ``select_gpu``: the rank's index on its node modulo the visible
@@ -316,10 +319,6 @@ class DeviceStepper:
         if getattr(sim, "thin", None):
             raise NotImplementedError("thin plates (parsph.fsi.thin: plate geometry and list culling run on the host) "
                                       "are not available on the CUDA backend yet; set structures[k].thin: false")
-        if getattr(sim, "mounted", None):
-            raise NotImplementedError("clamps carried by a moving wall group (structures[k].clamped_to: the clamp "
-                                      "moves at every structure sub-stage, on the host) are not available on the "
-                                      "CUDA backend yet; use run.backend: cpu")
         self.sim = sim
         self.reorder = reorder
         self.dim = sim.dim
@@ -353,6 +352,10 @@ class DeviceStepper:
         self.n_all = s.n  # with the ghosts, which neighbours read
         n, dim = self.n_all, self.dim
         self.d = {k: cuda.to_device(np.ascontiguousarray(s.arrays[k])) for k in self._field_names()}
+        mnt = np.zeros(n, np.int32)  # carried clamps: entry of sim.mounted + 1 per row (module docstring)
+        for j, (_, gids) in enumerate(sim.mounted):
+            mnt[np.isin(s.gid, gids)] = j + 1
+        self.mnt = cuda.to_device(mnt)
         self.gvec = cuda.to_device(np.ascontiguousarray(sim.gvec))
         self.div = cuda.device_array(n)
         self.acc = cuda.device_array((n, dim))
@@ -446,6 +449,9 @@ class DeviceStepper:
                 dst = cuda.device_array(src.shape, dtype=src.dtype)
                 K.launch(k_gather_rows, n, _as2d(src), order, _as2d(dst), n)
                 d[k] = dst
+            mnt = cuda.device_array(self.mnt.shape, dtype=self.mnt.dtype)
+            K.launch(k_gather_rows, n, _as2d(self.mnt), order, _as2d(mnt), n)
+            self.mnt = mnt
             coords = cuda.device_array(self.cells.coords.shape, dtype=np.int64)
             K.launch(k_gather_rows, n, self.cells.coords, order, coords, n)
             self.cells.permuted(coords, n)
@@ -474,6 +480,7 @@ class DeviceStepper:
                 return self._build_on_host(step_start)
             self._build()
             self.apply_motions(sim._motion_t)  # the pose last applied, as Simulation.ensure_neighbours
+            self.apply_mounted(sim._mounted_t)
 
     def _build_on_host(self, step_start: bool) -> None:
         """The CPU's own build (Simulation.ensure_neighbours: wall-group removal, rebalance,
@@ -488,10 +495,21 @@ class DeviceStepper:
     def apply_motions(self, t: float) -> None:
         """Simulation._apply_motions on the device: each group's frame at t, as scalars."""
         self.sim._motion_t = t
+        if not self.sim.subcycle:
+            self.apply_mounted(t)
         d, n = self.d, self.n_all  # ghosts too: the CPU moves every row of the group it holds
         for motion, lo, hi, removed in self.sim.motions:
             if not removed:
                 K.launch(K.k_rigid_motion, n, d["gid"], d["X"], lo, hi, motion.frame(t), n, d["x"], d["v"], d["aw"])
+
+    def apply_mounted(self, t: float) -> None:
+        """Simulation._apply_mounted on the device: the carried clamps at t (owned and ghosts)."""
+        sim = self.sim
+        sim._mounted_t = t
+        d, n = self.d, self.n_all
+        for j, (mi, _) in enumerate(sim.mounted):
+            K.launch(K.k_rigid_mounted, n, self.mnt, j + 1, d["X"], sim.motions[mi][0].frame(t), n, d["x"], d["v"],
+                     d["aw"])
 
     # ------------------------------------------------------------------ rates
     def _refresh(self, names, ptype: int) -> None:
@@ -723,17 +741,23 @@ class DeviceStepper:
             h = dt / nsub
             hh = 0.5 * h
             sim.substeps = nsub
-            for _ in range(nsub):
+            for k in range(nsub):
+                if sim.mounted:  # carried clamps at the sub-stage times, as the CPU
+                    self.apply_mounted(sim.t + k * h)
                 for db in self.bodies:
                     K.launch(K.k_save_rows, db.n, d["x"], d["v"], d["x0"], d["v0"], db.idx, db.n)
                 self.structure_rates(push_history=True)
                 for db in self.bodies:
                     K.launch(K.k_predict_rows, db.n, d["x"], d["v"], d["x0"], d["v0"], d["a"], d["fixed"], db.idx, hh,
                              db.n)
+                if sim.mounted:
+                    self.apply_mounted(sim.t + (k + 0.5) * h)
                 self.structure_rates()
                 for db in self.bodies:
                     K.launch(K.k_correct_rows, db.n, d["x"], d["v"], d["x0"], d["v0"], d["a"], d["fixed"], db.idx, h,
                              hh, db.n)
+            if sim.mounted:
+                self.apply_mounted(sim.t + dt)
             if dt > 0:
                 for db in self.bodies:
                     K.launch(K.k_rows_rate, db.n, d["x"], d["v"], db.xs0, db.vs0, db.idx, dt, d["vbar"], d["aw"],

@@ -182,6 +182,16 @@ def k_rigid_motion(gid, X, lo, hi, frame, n, x, v, aw):
 
 
 @KERNEL_JIT
+def k_rigid_mounted(mnt, which, X, frame, n, x, v, aw):
+    """as Simulation._apply_mounted for entry ``which - 1`` of Simulation.mounted: x, v, aw of the
+    rows with mnt == which (clamped particles carried by a moving wall group) from X and the
+    group's ``Motion.frame(t)``."""
+    i = cuda.grid(1)
+    if i < n and mnt[i] == which:
+        rigid_one(X, i, frame, x, v, aw)
+
+
+@KERNEL_JIT
 def k_walls(x, v, rho, p, vw, a_wall, ptype, start, nbr, n, h, a_d, gvec, c2, rho0, no_slip, clip_mode, tn, tm, tT, psd,
             vwsd):
     """as boundary.walls.extrapolate_walls"""

@@ -14,7 +14,8 @@ as a script with the variable set), which prints one JSON report, and the tests 
     single-rate and sub-cycled, with neighbour-list rebuilds (skin 0: a rebuild at every check);
   * prescribed wall motion (walls.motions) on the device: a rolling tank (rotation) and a lifted
     gate (translation) removed mid-run equal the CPU after 10 and 9 steps, and differ from the
-    CPU run with the motions switched off (so the comparison can fail);
+    CPU run with the motions switched off (so the comparison can fail); a plate whose clamp the
+    rolling tank carries (structures[k].clamped_to, sub-cycled) after 3 steps;
   * every kernel launched there also compiles for the real CUDA target (PTX for sm_90 through
     NVVM, no GPU needed) without FMA contraction: a second subprocess, without the simulator,
     skipped where NVVM/NVRTC are not installed.
@@ -127,6 +128,11 @@ def _case_files(tmp):
         path.write_text(text)
         files[key] = (path, [])
     files["2d"] = (CASES / "fsi_smoke_2d.yaml", ["particles.dp=0.02", "structures[0].thin=false"])
+    sys.path.insert(0, str(REPO / "tests"))
+    from conftest import MOUNTED_ROLLING_TANK  # a plate carried by its rolling tank (clamped_to)
+
+    files["mounted"] = (Path(tmp) / "cuda_mounted.yaml", [])
+    files["mounted"][0].write_text(MOUNTED_ROLLING_TANK)
     return files
 
 
@@ -423,6 +429,7 @@ def stepper_check(yaml_path, sets, steps) -> dict:
     if cpu.motions:  # the same run with the walls held at their t = 0 pose (and no removal)
         frozen = _sim(yaml_path, sets)
         frozen.motions = []
+        frozen.mounted = []
     for _ in range(steps):
         cpu.advance()
         st.advance()
@@ -442,15 +449,17 @@ def stepper_check(yaml_path, sets, steps) -> dict:
     if frozen is not None:
         out["removed"] = [n0 - int(cpu.store.n), n0 - int(gpu.store.n)]
         out["x_without_motion"] = _rel(_fluid_by_gid(frozen, "x"), _fluid_by_gid(cpu, "x"))
+        if cpu.bodies:
+            from parsph.particles.fields import SOLID
+
+            out["solid_x_without_motion"] = _rel(_fluid_by_gid(frozen, "x", SOLID), _fluid_by_gid(cpu, "x", SOLID))
     return out
 
 
-def _fluid_by_gid(sim, field):
-    """``field`` of the fluid rows in gid order."""
-    from parsph.particles.fields import FLUID
-
+def _fluid_by_gid(sim, field, ptype=0):
+    """``field`` of the owned fluid rows (or of another set) in gid order."""
     s = sim.store
-    rows = np.flatnonzero(s.ptype[: s.n_owned] == FLUID)
+    rows = np.flatnonzero(s.ptype[: s.n_owned] == ptype)
     return s.arrays[field][rows[np.argsort(s.gid[rows])]]
 
 
@@ -465,6 +474,8 @@ STEPPER_RUNS = {
 MOTION_RUNS = {
     "rolling_tank_2d": ("tank", [], 10),
     "gate_removed_2d": ("gate", [], 9),
+    # carried clamps (structures[k].clamped_to) at every sub-stage: E / 10 keeps it to ~10 sub-steps
+    "mounted_plate_2d": ("mounted", ["structures[0].material.E=2e7"], 3),
 }
 
 
@@ -627,7 +638,8 @@ if __name__ != "__main__":
         differs), and the gate is removed, on both backends, within the run."""
         res = report["stepper"][name]
         assert "error" not in res, res.get("error")
-        assert res["x_without_motion"] > 1e6 * TOL, res
+        moved = res["solid_x_without_motion"] if name == "mounted_plate_2d" else res["x_without_motion"]
+        assert moved > 1e6 * TOL, res  # the carried clamp: the plate, within 3 steps
         removed = res["removed"]
         assert removed[0] == removed[1], f"{name}: {removed[0]} removed on the CPU, {removed[1]} on the device"
         assert (removed[0] > 0) == (name == "gate_removed_2d"), res  # the gate's until falls inside its run

@@ -168,17 +168,3 @@ def test_a_clamp_in_a_moving_group_without_clamped_to_is_flagged(tmp_path):
     assert load_case(CASES / "rolling_tank_plate_2d.yaml", Case, ["structures[0].clamped_to=null"]).advisories()
     assert load_case(CASES / "dam_break_elastic_plate_2d.yaml", Case).advisories() == []
 
-
-def test_the_cuda_backend_refuses_a_carried_clamp_with_a_config_error(tmp_path):
-    """Not on the device yet: a clear message naming the key, no traceback (numba-cuda's simulator)."""
-    import os
-    import subprocess
-    import sys
-
-    path = tmp_path / "case.yaml"
-    path.write_text(BASE)
-    env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1")
-    r = subprocess.run([sys.executable, "-m", "parsph", "run", str(path), "--out", str(tmp_path / "out"),
-                        "--backend", "cuda", "--quiet"], capture_output=True, text=True, env=env, timeout=300)
-    assert r.returncode != 0
-    assert "clamped_to" in r.stderr and "run.backend: cpu" in r.stderr and "Traceback" not in r.stderr, r.stderr
