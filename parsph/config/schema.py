@@ -377,20 +377,26 @@ class Case:
         # a clamp that touches a moving wall group but is not carried by it stays fixed in space
         # (case 3's plate did so until 2026-12-14, its tank rolling around it)
         dp = self.particles.dp
-        boxes = {b.name: (b.lo, b.hi) for b in self.walls.boxes}
+        # (outer box, inner box or None) of each wall group: a tank's walls are its layers only
+        boxes = {b.name: ((b.lo, b.hi), None) for b in self.walls.boxes}
         for t in self.walls.tanks:
             nl = t.layers if t.layers is not None else math.ceil(2.0 * self.particles.h_over_dp - 1e-9)
-            boxes[t.name] = (tuple(v - nl * dp for v in t.lo), tuple(v + nl * dp for v in t.hi))
+            boxes[t.name] = ((tuple(v - nl * dp for v in t.lo), tuple(v + nl * dp for v in t.hi)), (t.lo, t.hi))
         for k, b in enumerate(self.structures):
             if b.clamped_to is not None:
                 continue
             for mo in self.walls.motions:
                 if mo.group not in boxes:
                     continue
-                glo, ghi = boxes[mo.group]
+                (glo, ghi), inner = boxes[mo.group]
                 dim = len(b.lo)
-                touch = any(all(max(b.lo[d], r.lo[d], glo[d]) < min(b.hi[d], r.hi[d], ghi[d]) for d in range(dim))
-                            for r in b.clamps)
+                touch = False
+                for r in b.clamps:  # the clamped part of the block against the group's walls
+                    lo = [max(b.lo[d], r.lo[d]) for d in range(dim)]
+                    hi = [min(b.hi[d], r.hi[d]) for d in range(dim)]
+                    meets = all(max(lo[d], glo[d]) < min(hi[d], ghi[d]) for d in range(dim))
+                    within = inner is not None and all(inner[0][d] <= lo[d] and hi[d] <= inner[1][d] for d in range(dim))
+                    touch |= meets and not within
                 if touch:
                     out.append(f"structures[{k}] ('{b.name}'): a clamp lies in the moving wall group "
                                f"'{mo.group}' but is not carried by it, so it stays fixed in space while the group "
@@ -466,6 +472,10 @@ class Case:
                                  "(formulas) or series"))
                 elif mo.displacement is not None:
                     errs += _vec_errors(f"{where}.displacement", mo.displacement, dim)
+        for k, b in enumerate(self.structures):
+            if b.clamp_nodes == "face" and self.fluid_blocks and f"{b.name}_clamp" in groups:
+                errs.append((f"structures[{k}].name", f"the face clamp's wall block is named '{b.name}_clamp', and a "
+                             f"tank or wall box already has that name: rename one of them"))
         moving = [mo.group for mo in self.walls.motions]
         known = ", ".join(moving) or "none (walls.motions is empty)"
         for k, b in enumerate(self.structures):

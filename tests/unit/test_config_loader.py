@@ -521,3 +521,17 @@ time: {end: 0.001}
     assert root.sum() == 8  # 2 columns x 4 floor layers
     assert np.array_equal(x[w], full[~root])
     assert (data["fixed"][data["ptype"] == SOLID] == 1).sum() == 8  # the root itself is the structure's
+
+
+def test_face_clamp_wall_block_name_clash_is_a_config_error(tmp_path):
+    from parsph.config.schema import Case
+
+    extra = """fluid: {u_ref: 1.0}
+fluid_blocks:
+  - {name: water, lo: [0.0, 0.01], hi: [0.1, 0.05]}
+walls:
+  boxes:
+    - {name: plate_clamp, lo: [0.1, -0.01], hi: [0.12, 0.05]}"""
+    with pytest.raises(ConfigError) as e:
+        load_case(str(_plate_case(tmp_path, 0.0, extra)), Case)
+    assert "structures[0].name" in str(e.value) and "plate_clamp" in str(e.value)

@@ -167,4 +167,10 @@ def test_a_clamp_in_a_moving_group_without_clamped_to_is_flagged(tmp_path):
     assert load_case(CASES / "rolling_tank_plate_2d.yaml", Case).advisories() == []
     assert load_case(CASES / "rolling_tank_plate_2d.yaml", Case, ["structures[0].clamped_to=null"]).advisories()
     assert load_case(CASES / "dam_break_elastic_plate_2d.yaml", Case).advisories() == []
+    # a tank's walls are its layers: a clamp in the floor is flagged, one held inside the fluid is not
+    path.write_text(ROLLING_FSI.replace("    clamped_to: tank\n", ""))
+    assert len(load_case(path, Case).advisories()) == 1
+    path.write_text(ROLLING_FSI.replace("    clamped_to: tank\n", "").replace("hi: [0.2, 0.0]}", "hi: [0.2, 0.01]}")
+                    .replace("lo: [0.1, -0.04]", "lo: [0.1, 0.0]"))
+    assert load_case(path, Case).advisories() == []
 
