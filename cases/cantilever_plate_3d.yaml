@@ -30,7 +30,11 @@
 #             +8.8 %, first peak 0.02626 m, +4.5 %, energy within 1.74 %.
 #        full (this file, H/dp = 4, 1 s) and --set particles.dp=0.0025 (H/dp = 8, 13 000 particles,
 #             ~10x the CI cost per period: hours here) or 0.002 (H/dp = 10, the 2D CI resolution,
-#             26 000 particles: for a cluster)
+#             26 000 particles: for a cluster). Measured at H/dp = 8 over 0.45 s (2026-12-14,
+#             1 thread, 29 351 steps, 1 h 40 min on a shared core): period 0.27944 s, +0.92 %
+#             (PASSES 3 %; H/dp = 4: +3.87 %, so about second order between them), first peak
+#             0.024896 m, -0.93 % (passes), KE + strain energy within 1.28 % (passes); the decay
+#             over 3 periods needs the 1 s run (not run at H/dp = 8).
 case:
   name: cantilever_plate_3d
   description: clamped plate of width 2H released with its first bending mode, V_f = 0.01

@@ -128,8 +128,8 @@ def cantilever_ci(tmp_path_factory):
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="measured at H/dp = 4 (CI tier, 0.45 s, face clamp): period 0.28763 s, "
                    "+3.87 % against the beam value 0.2769 s (bar 3 %; the filled root: +8.8 %); 4 particles through "
-                   "the thickness, one kernel support: under-resolved (the 2D case is +1.46 % at H/dp = 10); H/dp = 8 "
-                   "not run here")
+                   "the thickness, one kernel support: under-resolved (the 2D case is +1.46 % at H/dp = 10). H/dp = 8 "
+                   "(--set particles.dp=0.0025, 1 h 40 min here, 2026-12-14) passes: +0.92 %")
 def test_cantilever_3d_ci_tier_period(cantilever_ci):
     c = cantilever_ci["period within 3 % of 0.2769 s (beam, E)"]
     assert c["passed"], f"{c['value']} ({c['detail']})"
