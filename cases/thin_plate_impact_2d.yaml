@@ -16,6 +16,10 @@
 #   Those ran under fsi.added_mass_limit (fluid step 2.3e-5 s). A plate clamped entirely is exempt
 #   from the light-plate step limits since 2026-12-14, so the fluid steps at its acoustic CFL
 #   step (8e-5 s, 28 s per run): default 0.51 dp, 4.8 %, 0.069 dp; allow 0.29 dp, 42 %, 0.011 dp.
+#   Since the tank's floor no longer overlaps the plate's root (walls are not generated inside
+#   structures, 2026-12-14): default 0.48 dp, 6.4 %, 0.007 dp; with g = 9.80 instead of 9.81
+#   0.52 dp, 5.2 %, 0.026 dp (the old code: 0.52 dp, 4.1 %, 0.108 dp): the flow is chaotic and
+#   two samples per code do not separate the change from the scatter.
 # Tiers: CI (this file, dp = 0.004); finer: --set particles.dp=0.002 with the plate box
 #   lo [0.2, -0.02], hi [0.204, 0.08].
 case:

@@ -122,10 +122,12 @@ def thin_plate_impact(tmp_path, *extra):
 def test_thin_plate_impact_keeps_the_fluid_out(tmp_path):
     """A dam break onto a rigid 2-layer plate (impact, run-up, overtopping). With walls.suction =
     structures (the default: structures push the fluid, never pull it) the fluid keeps to the
-    plate's faces: from the first contact on, median min fluid-plate distance 0.51 dp, below
-    0.25 dp in 4.8 % of the outputs (measured 2026-12-14; the plate is clamped entirely, so the
+    plate's faces: from the first contact on, median min fluid-plate distance 0.48 dp, below
+    0.25 dp in 6.4 % of the outputs (measured 2026-12-14 after the tank's floor stopped overlapping
+    the plate's root; 0.51 dp and 4.8 % before, within the run-to-run scatter of this chaotic
+    flow: g = 9.80 instead of 9.81 gives 0.52 dp and 5.2 %; the plate is clamped entirely, so the
     fluid steps at its acoustic CFL step, 28 s here). The 0.5 dp bar of VALIDATION.md case 3
-    is not met at every instant (single outputs down to 0.069 dp at this resolution): the bars
+    is not met at every instant (single outputs down to 0.007 dp at this resolution): the bars
     here are on the median and on the fraction of time inside, about midway between this state
     and the earlier scheme's (next test)."""
     d = thin_plate_impact(tmp_path)
