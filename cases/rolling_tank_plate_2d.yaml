@@ -14,6 +14,12 @@
 #   below the next paragraph was made on that wrong set-up; they stay as the record of the
 #   boundary treatment, not of this case. The frequency criterion reads the tip in the tank's
 #   frame (probe tip_tank, output.probes[k].frame: the plate's deflection); tip is in space.
+#   Measured on the corrected set-up (dp = 0.002, 1 thread, 2026-12-14, to t = 1.14 s): min
+#   fluid-structure distance per 0.1 s window 0.86 0.74 0.51 0.36 0.43 0.06 0.14 0.21 0.10 0.24
+#   0.44 0.32 dp: FAILS 0.5 dp (median 0.72 dp, 15 % of the outputs below 0.5 dp, 1.8 % below
+#   0.25; 838 of the 897 outputs below 0.5 dp have the closest fluid particle at the tip's
+#   height); fluid mass exact; tip seen from the tank 0.2970 .. 0.3127 m (-7.5 .. +8.2 mm), in
+#   space -14.7 .. +15.8 mm; |F_x| <= 56 N/m. The frequency criterion (1.5-5 s) is not measured.
 # Thin plate: at dp = 0.002 the plate is two particles thick, thinner than the kernel support
 #   (4 dp): the thin-plate treatment is on automatically (parsph.fsi.thin; the run log says so).
 # Measured (dp = 0.002, 1 thread, 2026-12-14), min fluid-structure distance per 0.1 s window
