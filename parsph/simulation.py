@@ -47,7 +47,6 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
     (name, set, first gid, count). Deterministic: gids follow the case file's block order."""
     dim, dp = case.dim, case.particles.dp
     rho0, c0 = case.fluid.rho0, case.fluid.c0
-    layers_default = int(math.ceil(2.0 * case.h / dp - 1e-9))
     blocks: list[generate.Block] = []
     # fluid is not generated inside structures and wall boxes (a plate standing in the water, a
     # gate). A box off the fluid lattice leaves fluid centres between 0 and dp from its faces
@@ -55,28 +54,29 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
     # the fluid exactly dp/2 from a face splits its fluid into blocks that end at the faces
     # (case 3). Removing centres within dp/2 instead was tried: it leaves a gap of up to 1.5 dp on
     # one side of an off-lattice plate, whose start-up ringing tripled the coarse case-3 plate load.
-    solids_boxes = [(np.asarray(b.lo), np.asarray(b.hi)) for b in list(case.structures) + list(case.walls.boxes)]
+    def outside(x, boxes):
+        for b in boxes:
+            x = x[~generate.in_block(x, b.lo, b.hi)]
+        return x
+
     for b in case.fluid_blocks:
-        x = generate.lattice(b.lo, b.hi, dp)
-        for lo, hi in solids_boxes:
-            x = x[~np.all((x > lo - 1e-9) & (x < hi + 1e-9), axis=1)]
-        blocks.append(generate.Block(b.name, FLUID, x))
+        blocks.append(generate.Block(b.name, FLUID, outside(generate.lattice(b.lo, b.hi, dp),
+                                                            list(case.structures) + list(case.walls.boxes))))
     # nor are walls: a plate root clamped in a tank's floor is the boundary there itself (both
     # overlapped in cases 3 and 5 before 2026-12-14: 8 floor particles inside the root, a doubled
     # boundary mass at the plate's foot). A face-clamped block's clamped part is not structure
     # (generate.clamp_walls): walls may stand there.
     def outside_structures(x):
         for b in case.structures:
-            inside = np.all((x > np.asarray(b.lo) - 1e-9) & (x < np.asarray(b.hi) + 1e-9), axis=1)
+            inside = generate.in_block(x, b.lo, b.hi)
             if b.clamp_nodes == "face":
                 inside &= ~generate.clamped(x, b.clamps)
             x = x[~inside]
         return x
 
     for t in case.walls.tanks:
-        nl = t.layers if t.layers is not None else layers_default
         blocks.append(generate.Block(t.name, WALL, outside_structures(
-            generate.tank_walls(t.lo, t.hi, dp, nl, t.open_top, case.up_axis))))
+            generate.tank_walls(t.lo, t.hi, dp, case.tank_layers(t), t.open_top, case.up_axis))))
     for b in case.walls.boxes:
         blocks.append(generate.Block(b.name, WALL, outside_structures(generate.lattice(b.lo, b.hi, dp))))
     n_before_solids = len(blocks)
@@ -84,15 +84,12 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
         blocks.append(generate.Block(b.name, SOLID, generate.structure_points(b, dp)))
     if case.fluid_blocks:  # the clamped part of face-clamped blocks, as walls for the fluid
         for b in case.structures:
-            x = generate.clamp_walls(b, dp)
             # where walls already stand (a tank's floor, a wall box), they bound the fluid already
-            for lo, hi in [(np.asarray(w.lo), np.asarray(w.hi)) for w in case.walls.boxes]:
-                x = x[~np.all((x > lo - 1e-9) & (x < hi + 1e-9), axis=1)]
+            x = outside(generate.clamp_walls(b, dp), case.walls.boxes)
             for t in case.walls.tanks:
-                nl = t.layers if t.layers is not None else layers_default
-                x = x[~generate.in_tank_walls(x, t.lo, t.hi, dp, nl, t.open_top, case.up_axis)]
+                x = x[~generate.in_tank_walls(x, t.lo, t.hi, dp, case.tank_layers(t), t.open_top, case.up_axis)]
             if len(x):
-                blocks.append(generate.Block(clamp_wall_name(b), WALL, x))
+                blocks.append(generate.Block(generate.clamp_wall_name(b), WALL, x))
     n = sum(b.n for b in blocks)
     data = {
         "gid": np.arange(n, dtype=np.int64),
@@ -130,12 +127,6 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
     data["F"][data["ptype"] == SOLID] = np.eye(dim)
     set_fluid_mass(data, rho0)
     return data, table
-
-
-def clamp_wall_name(structure) -> str:
-    """Name of the wall block that stands for a face-clamped structure's clamped part
-    (generate.clamp_walls); a carried clamp (clamped_to) carries it too."""
-    return f"{structure.name}_clamp"
 
 
 def set_fluid_mass(data: dict, rho0: float) -> None:
@@ -332,7 +323,7 @@ class Simulation:
             mi = [i for i, m in enumerate(case.walls.motions) if m.group == st.clamped_to][0]
             sel = (data["ptype"] == SOLID) & (data["body"] == k) & (data["fixed"] != 0)
             for name, kind, first, count in self.blocks:
-                if kind == "wall" and name == clamp_wall_name(st):
+                if kind == "wall" and name == generate.clamp_wall_name(st):
                     sel |= (data["gid"] >= first) & (data["gid"] < first + count)
             out.append((mi, np.sort(data["gid"][sel])))
         return out
@@ -351,15 +342,20 @@ class Simulation:
         if self._mounted_rows[0] != self.builds:  # rows change only at list builds (reorder, ghosts)
             self._mounted_rows = (self.builds, [np.flatnonzero(np.isin(s.gid, gids)) for _, gids in self.mounted])
         for (mi, _), rows in zip(self.mounted, self._mounted_rows[1]):
-            if rows.size == 0:
-                continue
-            x = np.empty((rows.size, self.dim))
-            v = np.empty_like(x)
-            a = np.empty_like(x)
-            self.motions[mi][0].apply(s.X[rows], t, x, v, a)
-            s.x[rows] = x
-            s.v[rows] = v
-            s.aw[rows] = a
+            self._move_rows(self.motions[mi][0], rows, t)
+
+    def _move_rows(self, motion, rows, t: float) -> None:
+        """x, v and aw of the store's rows from their reference positions X by ``motion`` at t."""
+        if rows.size == 0:
+            return
+        s = self.store
+        x = np.empty((rows.size, self.dim))
+        v = np.empty_like(x)
+        a = np.empty_like(x)
+        motion.apply(s.X[rows], t, x, v, a)
+        s.x[rows] = x
+        s.v[rows] = v
+        s.aw[rows] = a
 
     def _apply_motions(self, t: float) -> None:
         """Positions, velocities and accelerations (aw) of every moving group at time t, owned and ghosts.
@@ -373,16 +369,7 @@ class Simulation:
         for motion, lo, hi, removed in self.motions:
             if removed:
                 continue
-            rows = np.flatnonzero((s.gid >= lo) & (s.gid < hi))
-            if rows.size == 0:
-                continue
-            x = np.empty((rows.size, self.dim))
-            v = np.empty_like(x)
-            a = np.empty_like(x)
-            motion.apply(s.X[rows], t, x, v, a)
-            s.x[rows] = x
-            s.v[rows] = v
-            s.aw[rows] = a
+            self._move_rows(motion, np.flatnonzero((s.gid >= lo) & (s.gid < hi)), t)
 
     def _motions_due_removal(self) -> bool:
         return any(not m[3] and m[0].until is not None and self.t > m[0].until for m in self.motions)

@@ -376,12 +376,14 @@ class Case:
                     f"t = 0.02-0.07 s (constant or DHGC); RS damps them. Keep riemann: true (the enhanced preset).")
         # a clamp that touches a moving wall group but is not carried by it stays fixed in space
         # (case 3's plate did so until 2026-12-14, its tank rolling around it)
+        from parsph.particles import generate  # numpy-only module, imported where needed
+
         dp = self.particles.dp
         # (outer box, inner box or None) of each wall group: a tank's walls are its layers only
         boxes = {b.name: ((b.lo, b.hi), None) for b in self.walls.boxes}
         for t in self.walls.tanks:
-            nl = t.layers if t.layers is not None else math.ceil(2.0 * self.particles.h_over_dp - 1e-9)
-            boxes[t.name] = ((tuple(v - nl * dp for v in t.lo), tuple(v + nl * dp for v in t.hi)), (t.lo, t.hi))
+            lo, hi_in, olo, ohi = generate.tank_boxes(t.lo, t.hi, dp, self.tank_layers(t), t.open_top, self.up_axis)
+            boxes[t.name] = ((olo, ohi), (lo, hi_in))
         for k, b in enumerate(self.structures):
             if b.clamped_to is not None:
                 continue
@@ -472,9 +474,12 @@ class Case:
                                  "(formulas) or series"))
                 elif mo.displacement is not None:
                     errs += _vec_errors(f"{where}.displacement", mo.displacement, dim)
+        from parsph.particles.generate import clamp_wall_name  # numpy-only module, imported where needed
+
         for k, b in enumerate(self.structures):
-            if b.clamp_nodes == "face" and self.fluid_blocks and f"{b.name}_clamp" in groups:
-                errs.append((f"structures[{k}].name", f"the face clamp's wall block is named '{b.name}_clamp', and a "
+            name = clamp_wall_name(b)
+            if b.clamp_nodes == "face" and self.fluid_blocks and name in groups:
+                errs.append((f"structures[{k}].name", f"the face clamp's wall block is named '{name}', and a "
                              f"tank or wall box already has that name: rename one of them"))
         moving = [mo.group for mo in self.walls.motions]
         known = ", ".join(moving) or "none (walls.motions is empty)"
@@ -534,3 +539,7 @@ class Case:
     @property
     def up_axis(self) -> int:
         return self.dim - 1
+
+    def tank_layers(self, tank: Tank) -> int:
+        """Wall layers of a tank: its own ``layers``, else ceil(2h/dp), the full kernel support."""
+        return tank.layers if tank.layers is not None else int(math.ceil(2.0 * self.particles.h_over_dp - 1e-9))

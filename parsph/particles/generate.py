@@ -45,6 +45,13 @@ def lattice(lo, hi, dp) -> np.ndarray:
     return np.stack([g.ravel() for g in grids[::-1]], axis=1)
 
 
+def in_block(x, lo, hi) -> np.ndarray:
+    """Mask of the points x (n, dim) inside the box lo..hi, its faces included to 1e-9 m (a
+    lattice centre never lies within 1e-9 of a block's face; a point from another block's
+    lattice may lie on it)."""
+    return np.all((x > np.asarray(lo) - 1e-9) & (x < np.asarray(hi) + 1e-9), axis=1)
+
+
 def in_box(x, r) -> np.ndarray:
     """Mask of the points x (n, dim) inside the closed box r.lo..r.hi (a clamp region)."""
     return np.all((x >= np.asarray(r.lo)) & (x <= np.asarray(r.hi)), axis=1)
@@ -123,6 +130,12 @@ def structure_points(spec, dp: float) -> np.ndarray:
     return np.concatenate([x[keep]] + nodes)
 
 
+def clamp_wall_name(spec) -> str:
+    """Name of the wall block that stands for a face-clamped structure's clamped part
+    (clamp_walls); a carried clamp (clamped_to) carries it too."""
+    return f"{spec.name}_clamp"
+
+
 def clamp_walls(spec, dp: float) -> np.ndarray:
     """Wall particles that stand for the clamped part of a ``clamp_nodes: face`` block, where the
     fluid needs it: the lattice points of the block inside its clamp boxes (empty for ``fill``,
@@ -142,7 +155,7 @@ def clamp_walls(spec, dp: float) -> np.ndarray:
     return x[clamped(x, spec.clamps)]
 
 
-def _tank_boxes(lo, hi, dp, layers: int, open_top: bool, up_axis: int):
+def tank_boxes(lo, hi, dp, layers: int, open_top: bool, up_axis: int):
     """(inner lo, inner hi snapped to the lattice, outer lo, outer hi) of a tank's wall layers."""
     lo = np.asarray(lo, float)
     hi = np.asarray(hi, float)
@@ -157,14 +170,13 @@ def _tank_boxes(lo, hi, dp, layers: int, open_top: bool, up_axis: int):
 
 def in_tank_walls(x, lo, hi, dp, layers: int, open_top: bool, up_axis: int) -> np.ndarray:
     """Mask of the points x inside the wall layers of a tank whose inner (fluid) box is [lo, hi]."""
-    lo, hi_in, olo, ohi = _tank_boxes(lo, hi, dp, layers, open_top, up_axis)
-    outer = np.all((x > olo - 1e-9) & (x < ohi + 1e-9), axis=1)
-    return outer & ~np.all((x > lo) & (x < hi_in), axis=1)
+    lo, hi_in, olo, ohi = tank_boxes(lo, hi, dp, layers, open_top, up_axis)
+    return in_block(x, olo, ohi) & ~np.all((x > lo) & (x < hi_in), axis=1)
 
 
 def tank_walls(lo, hi, dp, layers: int, open_top: bool, up_axis: int) -> np.ndarray:
     """Wall particles of a tank whose inner (fluid) box is [lo, hi]."""
-    _, _, olo, ohi = _tank_boxes(lo, hi, dp, layers, open_top, up_axis)
+    _, _, olo, ohi = tank_boxes(lo, hi, dp, layers, open_top, up_axis)
     x = lattice(olo, ohi, dp)
     return x[in_tank_walls(x, lo, hi, dp, layers, open_top, up_axis)]
 
