@@ -28,8 +28,8 @@
 # (--backend cuda, added by gpu.sbatch) runs one rank per GPU, the gate's motion and removal on
 # the device; it has been checked under numba-cuda's simulator only (equal to the CPU to the last
 # bit on 1 and 2 ranks), not yet on a GPU: run a short job first (--set time.end=0.01). At
-# dp = 0.001 the plate is 4 particles thick, so the thin-plate treatment (not on the GPU yet) is
-# off; at coarser dp it would be on and parsph stops at once saying so (use cpu.sbatch there).
+# dp = 0.001 the plate is 4 particles thick, so the thin-plate treatment is off; at coarser dp it
+# is on, on the GPU as on the CPU.
 #
 #SBATCH --job-name=parsph-db3d
 #SBATCH --nodes=2

@@ -273,10 +273,7 @@ class Simulation:
         if case.run.backend == "cuda":
             from parsph.cuda.driver import DeviceStepper
 
-            try:
-                self.device = DeviceStepper.from_simulation(self)
-            except NotImplementedError as e:  # a feature the device stepper does not have yet
-                raise ConfigError([f"run.backend: cuda: {e}; use run.backend: cpu for this case"]) from None
+            self.device = DeviceStepper.from_simulation(self)
 
     def _sync_host(self) -> None:
         """CUDA backend: bring the device state into the host store before the host reads it."""

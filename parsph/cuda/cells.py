@@ -26,8 +26,8 @@ import math
 import numpy as np
 from numba import cuda
 
-from parsph.cuda.kernels import DEVICE_JIT, KERNEL_JIT, k_strided_minmax_i8, launch
-from parsph.sph import cells, neighbours
+from parsph.cuda.kernels import DEVICE_JIT, KERNEL_JIT, cell_key, k_strided_minmax_i8, launch
+from parsph.sph import neighbours
 
 
 SCAN_CHUNK = 256
@@ -136,7 +136,7 @@ def k_iota(a, n):
 
 
 # the CPU's per-particle list body (sph.neighbours.build) and cell-key function, compiled for the device
-_list_one = neighbours.build(DEVICE_JIT, DEVICE_JIT(cells.neighbour_cell.py_func))
+_list_one = neighbours.build(DEVICE_JIT, cell_key)
 
 
 @KERNEL_JIT
@@ -230,6 +230,15 @@ class DeviceCells:
         self.capacity = max(1, len(nbr))
         self.nbr = cuda.to_device(np.ascontiguousarray(nbr, dtype=np.int32)) if len(nbr) else \
             cuda.device_array(1, dtype=np.int32)
+
+    def load_cells(self, cells) -> None:
+        """Take the host's cell list (sph.cells.CellList of the last build, over owned rows and
+        ghosts): the thin-plate culling (fsi.thin) searches it on several ranks."""
+        up = lambda a: cuda.to_device(np.ascontiguousarray(a, dtype=np.int64))  # noqa: E731
+        self.coords, self.order, self.cell_start = up(cells.coords), up(cells.order), up(cells.cell_start)
+        self.cmin_h, self.ncell_h = np.asarray(cells.cmin, np.int64), np.asarray(cells.ncell, np.int64)
+        self.cmin, self.ncell = up(self.cmin_h), up(self.ncell_h)
+        self.ntot = int(np.prod(self.ncell_h))
 
     def nbytes(self) -> int:
         arrs = (self.start, self.nbr, self.cell_start, self.coords, self.order)

@@ -46,8 +46,20 @@ Clamps carried by a moving wall group (structures[k].clamped_to) move by ``k_rig
 CPU's times (Simulation._apply_mounted), selected by a per-row tag ``mnt`` (the entry of
 Simulation.mounted + 1, 0 elsewhere) that follows the device's row order.
 
-Not on the device (the stepper refuses such cases with NotImplementedError): thin plates; and
-diagnostics/health/snapshots, which the caller does on the CPU after ``download``.
+Thin plates (parsph.fsi.thin) run on the device at the CPU's points of Simulation.fluid_rates:
+the structures' pass 1 (F), the plate geometry (``kernels.k_plate``, per body over its compact
+rows: n_k, m_k from the body's compact F), the ghosts' tn, tm, then the culled list: the cells
+holding thin-plate particles (``k_thin_cells``), the kept-pair counts per row, their scan and the
+fill (``k_cull``, two passes, as the CPU's count and fill) into a buffer of the full list's
+capacity. Every fluid kernel of the evaluation then reads the culled list, and the per-side
+boundary values (psd, vwsd) go with the structures' halo refresh. A row keeps up to
+``kernels.CULL_CAP`` candidate plate particles in local memory; a row with more (a finer plate
+than h = 2 dp gives) searches its cells again per pair, with the same result. On several ranks
+the culling reads the host's cell list of the last build (``DeviceCells.load_cells``). The
+tested result is the CPU's bitwise: the same kept pairs in the same order.
+
+Not on the device: diagnostics/health/snapshots, which the caller does on the CPU after
+``download``.
 
 Several ranks (one GPU per rank, ``select_gpu``: the rank's index on its node modulo the visible
 GPUs; parallel.exchange for the CPU's halo). Each rank's device holds
@@ -86,8 +98,9 @@ from numba import cuda
 
 from parsph.boundary import walls
 from parsph.cuda import kernels as K
-from parsph.cuda.cells import DeviceCells, REDUCE_STRIDE
+from parsph.cuda.cells import DeviceCells, REDUCE_STRIDE, inclusive_scan
 from parsph.fluid import divergence, wcsph
+from parsph.fsi import thin
 from parsph.parallel.exchange import _cols
 from parsph.particles.fields import FLUID, SOLID, WALL
 from parsph.solid import stabilisation
@@ -100,6 +113,7 @@ BASE_FIELDS = ("gid", "ptype", "x", "v", "rho", "p", "vw", "a", "drho", "m", "mf
 FSI_FIELDS = ("afsi", "vbar")
 DIV_FIELDS = ("divu", "psi", "psi0", "dpsi", "pvem", "surface")
 MOTION_FIELDS = ("X",)  # the moving walls' reference positions
+THIN_FIELDS = ("tT", "td0", "tn", "tm", "psd", "vwsd")  # thin plates (parsph.fsi.thin)
 
 
 @K.KERNEL_JIT
@@ -316,9 +330,6 @@ class DeviceStepper:
     docstring)."""
 
     def __init__(self, sim, reorder: bool = True):
-        if getattr(sim, "thin", None):
-            raise NotImplementedError("thin plates (parsph.fsi.thin: plate geometry and list culling run on the host) "
-                                      "are not available on the CUDA backend yet; set structures[k].thin: false")
         self.sim = sim
         self.reorder = reorder
         self.dim = sim.dim
@@ -341,6 +352,8 @@ class DeviceStepper:
             names += DIV_FIELDS
         if sim.motions:
             names += MOTION_FIELDS
+        if sim.thin:
+            names += THIN_FIELDS
         return names
 
     def upload(self) -> None:
@@ -363,18 +376,20 @@ class DeviceStepper:
         self.scr1 = cuda.device_array(n)
         self.scr2 = cuda.device_array(n)
         self.dummy_f = cuda.device_array(1)
-        # thin plates (parsph.fsi.thin) are refused in __init__: tT = 0 everywhere keeps the bodies
-        # on their plain-boundary branch, and the other plate arrays are never read
-        self.tT = cuda.to_device(np.zeros(n))
-        self.tn = cuda.device_array((1, dim))
-        self.tm = cuda.device_array((1, dim))
-        self.psd = cuda.device_array((1, 2))
-        self.vwsd = cuda.device_array((1, 2, dim))
+        if not sim.thin:
+            # no thin plate: tT = 0 everywhere keeps the bodies on their plain-boundary branch, and
+            # the other plate arrays are never read
+            self.no_plates = (cuda.device_array((1, dim)), cuda.device_array((1, dim)), cuda.to_device(np.zeros(n)),
+                              cuda.device_array((1, 2)), cuda.device_array((1, 2, dim)))
+        self.cull_cap = K.CULL_CAP
+        self.cstart = self.cnbr = None
         self.cells = DeviceCells(sim.cells.origin, sim.cells.cs, sim.r_list, dim)
         self.bodies = [DeviceBody(b, s, dim) for b in sim.bodies.list if b.n_own > 0]
         self.dhgc_k = sim.bodies.dhgc_k
         if self.multi:
             self.cells.load_list(sim.nlist.start, sim.nlist.nbr)
+            if sim.thin:  # the culling searches the host's cell list (owned rows and ghosts)
+                self.cells.load_cells(sim.cells)
             self.halo = DeviceHalo(sim.halo, s, self.bodies)
         else:
             # the CPU store is in the order of its last list build, which is the list the run uses:
@@ -382,6 +397,7 @@ class DeviceStepper:
             self.halo = None
             self._build(set_xb=False)
         self.builds = 0
+        self.culled = sim.culled
 
     def download(self, sim=None) -> None:
         """Write the device state into ``sim`` (default: the one uploaded from)."""
@@ -396,6 +412,7 @@ class DeviceStepper:
         # (several ranks: the device keeps the host's rows, ghosts included, from the last upload)
         for k, a in self.d.items():
             s.arrays[k][...] = a.copy_to_host()
+        sim.culled = self.culled
         for db in self.bodies:
             idx = db.idx.copy_to_host()
             own, n = idx[: db.n], db.n
@@ -534,15 +551,26 @@ class DeviceStepper:
             K.launch(K.k_fluid_velocity, n_all, d["v"], d["vbar"], d["ptype"], n_all, self.vfl)
             v = self.vfl
         K.launch(K.k_eos, n_all, d["rho"], d["p"], d["ptype"], n_all, sim.c2, sim.rho0)  # owned and ghosts
+        tn, tm, tT, psd, vwsd = self._plate_arrays()
+        if sim.thin:
+            # as Simulation.fluid_rates: the structures' pass 1 (F), the plates' mid-surface and
+            # normal, their ghosts', then the list without the pairs that cross a plate
+            self._first_pass(False)
+            for db in self.bodies:
+                a = int(sim.thin_axes[db.b.index])
+                if a >= 0:
+                    K.launch(K.k_plate, db.n, db.idx, db.F, a, d["x"], d["ptype"], tT, d["td0"], tn, tm, db.n)
+            self._refresh(("tn", "tm"), SOLID)
+            start, nbr = self.cull()
         no_slip = c.walls.slip == "no_slip"
         clip = walls.CLIP_MODES[c.walls.pressure_clip]
         K.launch(K.k_walls, n, d["x"], v, d["rho"], d["p"], d["vw"], d["aw"], d["ptype"], start, nbr, n, h, a_d,
-                 self.gvec, sim.c2, sim.rho0, no_slip, clip, self.tn, self.tm, self.tT, self.psd, self.vwsd)
+                 self.gvec, sim.c2, sim.rho0, no_slip, clip, tn, tm, tT, psd, vwsd)
         self._refresh(("p", "rho", "vw"), WALL)
         if sim.bodies:
-            self._refresh(("p", "rho", "vw"), SOLID)
+            self._refresh(("p", "rho", "vw", "psd", "vwsd") if sim.thin else ("p", "rho", "vw"), SOLID)
         # the device's thin-plate arrays, then the integer modes exactly as the CPU path builds them
-        plates = (d["aw"], self.tn, self.tm, self.tT, self.psd, self.vwsd) + sim.plates()[6:]
+        plates = (d["aw"], tn, tm, tT, psd, vwsd) + sim.plates()[6:]
         visc = wcsph.VISCOSITY[fl.viscosity]
         mf = d["mf"]
         if fl.vem or fl.hpdc:
@@ -582,8 +610,24 @@ class DeviceStepper:
     def structure_rates(self, push_history: bool = False) -> None:
         """Simulation.structure_rates: x, v of the ghosts, pass 1 of every body, the ghosts' pass-1
         fields, pass 2 (the refreshes are no-ops on one rank)."""
-        d = self.d
         self._refresh(("x", "v"), SOLID)
+        self._first_pass(push_history)
+        if self.halo is not None:
+            self.halo.refresh_bodies()
+        d = self.d
+        for db in self.bodies:
+            b, m = db.b, db.n
+            K.launch(K.k_second, m, db.xc, db.vc, db.start, db.nbr, db.gi, db.gj, db.q, db.wh, db.fr, db.P, db.F,
+                     db.alpha, db.B, db.rho, b.rho0, b.E, b.c_p, b.hg_kind != "none", bool(b.riemann), db.fixed,
+                     db.acc, m)
+            K.launch(K.k_solid_acceleration, m, db.acc, self.gvec, d["afsi"], db.idx, db.fixed, d["a"], m)
+        if push_history and self.sim.bodies:
+            self.dhgc_k += 1
+
+    def _first_pass(self, push_history: bool) -> None:
+        """bodies.Bodies.first_pass: F, P, hourglass error and alpha, RS prefactor and density of
+        every body's owned rows (compact arrays), from x, v gathered with the ghosts'."""
+        d = self.d
         for db in self.bodies:
             b, m = db.b, db.n
             K.launch(K.k_gather_vec, db.nc, d["x"], db.idx, db.xc, db.nc)
@@ -597,16 +641,38 @@ class DeviceStepper:
                          stabilisation.DHGC_ALPHA_MAX, stabilisation.DHGC_E_FLOOR, bool(push_history), db.alpha, m)
             else:
                 K.launch(K.k_fill, m, db.alpha, 0.0, m)
-        if self.halo is not None:
-            self.halo.refresh_bodies()
-        for db in self.bodies:
-            b, m = db.b, db.n
-            K.launch(K.k_second, m, db.xc, db.vc, db.start, db.nbr, db.gi, db.gj, db.q, db.wh, db.fr, db.P, db.F,
-                     db.alpha, db.B, db.rho, b.rho0, b.E, b.c_p, b.hg_kind != "none", bool(b.riemann), db.fixed,
-                     db.acc, m)
-            K.launch(K.k_solid_acceleration, m, db.acc, self.gvec, d["afsi"], db.idx, db.fixed, d["a"], m)
-        if push_history and self.sim.bodies:
-            self.dhgc_k += 1
+
+    def _plate_arrays(self):
+        """(tn, tm, tT, psd, vwsd): the store's thin-plate fields on the device (placeholders, with
+        tT = 0, without thin plates)."""
+        if not self.sim.thin:
+            return self.no_plates
+        d = self.d
+        return d["tn"], d["tm"], d["tT"], d["psd"], d["vwsd"]
+
+    def cull(self):
+        """fsi.thin.cull on the device: the flags of the cells holding thin-plate particles, the
+        culled row counts, their inclusive scan and the fill pass into a buffer of the full list's
+        capacity (a culled list is never longer). Returns the culled CSR (start, nbr); sets
+        ``culled``, the number of pairs dropped."""
+        sim, d, n, cl = self.sim, self.d, self.n, self.cells
+        r2max, r2tan = thin.cull_radii(sim.h, sim.dp, self.dim)
+        flag = cuda.device_array(cl.ntot, dtype=np.int8)
+        K.launch(K.k_fill, cl.ntot, flag, 0, cl.ntot)
+        K.launch(K.k_thin_cells, cl.coords.shape[0], cl.coords, d["ptype"], d["tT"], cl.cmin, cl.ncell, flag,
+                 cl.coords.shape[0])
+        if self.cnbr is None or self.cnbr.shape[0] < cl.nbr.shape[0]:
+            self.cnbr = cuda.device_array(cl.nbr.shape[0], dtype=np.int32)
+        cstart = cuda.device_array(n + 1, dtype=np.int64)
+        K.launch(K.k_fill, 1, cstart, 0, 1)  # cstart[0] = 0; the count pass writes the rest
+        args = (d["x"], d["gid"], d["ptype"], d["tT"], d["tn"], d["tm"], cl.start, cl.nbr, n, r2max, r2tan,
+                cl.coords, cl.order, cl.cell_start, cl.cmin, cl.ncell, flag, cstart)
+        K.launch(K.k_cull, n, *args, self.cnbr, False, self.cull_cap)
+        inclusive_scan(cstart)
+        total = int(cstart[n:n + 1].copy_to_host()[0])
+        K.launch(K.k_cull, n, *args, self.cnbr, True, self.cull_cap)
+        self.culled = int(cl.n_entries - total)
+        return cstart, self.cnbr
 
     def rates(self, push_history: bool = False) -> None:
         self.fluid_rates()

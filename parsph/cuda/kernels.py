@@ -18,6 +18,8 @@ Device bodies (source module -> device functions):
   solid.materials    stress_one, energy_one
   solid.stabilisation  hourglass_one, dhgc_one, rs_prepare_one, rs_one
   solid.pairs        first_one, second_one                (the fused TLSPH passes used in runs)
+  sph.cells          cell_key                             (neighbour_cell: the fixed cell-offset order)
+  fsi.thin           plate_one, thin_cell_key, thin_candidates, cull_row  (thin plates: geometry, culling)
 The integrator (stepping.integrator), the time-step extremes (stepping.timestep) and the
 neighbour-list search (sph.neighbours) are not in ``build(jit)`` form yet; their per-particle
 arithmetic is written out below with the same expressions in the same order (marked "as
@@ -48,18 +50,19 @@ IEEE double arithmetic without contraction, so results equal the CPU to the last
 from __future__ import annotations
 
 import math
+import os
 
-from numba import cuda
+from numba import cuda, int64
 
 from parsph.boundary import motion, walls
 from parsph.fluid import divergence, eos, wcsph
-from parsph.fsi import coupling
+from parsph.fsi import coupling, thin
 from parsph.particles.fields import FLUID, SOLID, WALL
 from parsph.solid import materials, pairs, stabilisation
-from parsph.sph import smoothing
+from parsph.sph import cells, smoothing
 
 BOTH, FLUID_ONLY, SOLID_ONLY = 0, 1, 2  # = stepping.integrator (imported below for the check)
-TPB = 128  # threads per block of the per-particle kernels
+TPB = 128  # threads per block of the per-particle kernels (set to SIM_TPB below under the simulator)
 
 
 def simulator() -> bool:
@@ -94,6 +97,14 @@ def disable_fma_contraction() -> bool:
 
 
 NO_FMA = disable_fma_contraction()
+
+# The simulator runs each thread of a block as a Python thread and polls all of them until the
+# block ends: its overhead grows with the threads per block. No kernel here depends on the block
+# size (one thread per row, grid-stride reductions, no shared memory), so the simulator runs
+# smaller blocks; results are the same.
+SIM_TPB = int(os.environ.get("PARSPH_SIM_TPB", "16"))
+if simulator():
+    TPB = SIM_TPB
 
 
 def register_scalar_ufuncs() -> list[str]:
@@ -142,6 +153,8 @@ structure_force_one = coupling.build(DEVICE_JIT, f, pair_suction, boundary_pair,
 stress_one, energy_one = materials.build(DEVICE_JIT)
 hourglass_one, dhgc_one, rs_prepare_one, rs_one = stabilisation.build(DEVICE_JIT, w, f)
 first_one, second_one = pairs.build(DEVICE_JIT, stress_one, rs_prepare_one)
+cell_key = DEVICE_JIT(cells.neighbour_cell.py_func)  # the CPU's cell-offset order (sph.cells)
+is_thin, plate_one, thin_cell_key, thin_candidates, cull_row = thin.build(DEVICE_JIT, cell_key)
 
 _velocity_divergence_one = div_bodies.velocity_divergence
 _position_divergence_one = div_bodies.position_divergence
@@ -306,6 +319,49 @@ def k_fluid_velocity(v, vbar, ptype, n, out):
         else:
             for d in range(v.shape[1]):
                 out[i, d] = v[i, d]
+
+
+# ------------------------------------------------------------------ thin plates (fsi.thin)
+CULL_CAP = 128  # candidates a thread keeps in local memory; beyond, fsi.thin's cull_row searches again
+
+
+@KERNEL_JIT
+def k_plate(idx, F, a, x, ptype, tT, td0, tn, tm, n):
+    """as fsi.thin.plate_geometry for one body's owned rows: compact row r is store row idx[r],
+    its F the body's compact F[r] (normal axis a)."""
+    r = cuda.grid(1)
+    if r < n:
+        k = idx[r]
+        if is_thin(ptype, tT, k):
+            plate_one(k, r, a, x, F, td0, tn, tm)
+
+
+@KERNEL_JIT
+def k_thin_cells(coords, ptype, tT, cmin, ncell, flag, n):
+    """as fsi.thin._thin_cells: flag[key] = 1 for every cell holding a thin-plate particle (every
+    writer writes the same 1, so the race is harmless); flag zeroed beforehand."""
+    k = cuda.grid(1)
+    if k < n:
+        key = thin_cell_key(k, coords, ptype, tT, cmin, ncell)
+        if key >= 0:
+            flag[key] = 1
+
+
+@KERNEL_JIT
+def k_cull(x, gid, ptype, tT, tn, tm, start, nbr, n, r2max, r2tan, coords, order, cell_start, cmin, ncell, cflag,
+           cstart, out, fill, cap):
+    """as fsi.thin._cull_count_or_fill, with the candidates in a local array of min(cap, CULL_CAP)
+    (cap < CULL_CAP only to test the search-again branch)."""
+    i = cuda.grid(1)
+    if i < n:
+        buf = cuda.local.array(CULL_CAP, int64)
+        c = min(cap, CULL_CAP)
+        nk = 0
+        if not is_thin(ptype, tT, i):
+            nk = thin_candidates(i, -1, x, gid, ptype, tT, tn, tm, coords, order, cell_start, cmin, ncell, cflag, r2max,
+                                 r2tan, buf, c)
+        cull_row(i, nk, buf, c, x, gid, ptype, tT, tn, tm, start, nbr, r2max, r2tan, coords, order, cell_start, cmin,
+                 ncell, cflag, cstart, out, fill)
 
 
 # ------------------------------------------------------------------ structures (pairs.py passes)

@@ -39,10 +39,12 @@ and the copies make the tip look up to 2h thick to fluid flowing over it; the di
 """
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
-from parsph.backend import PARALLEL_JIT
+from parsph.backend import CPU_JIT, PARALLEL_JIT
 from parsph.particles.fields import SOLID
 from parsph.sph.cells import neighbour_cell
 
@@ -81,131 +83,212 @@ def axes_array(bodies, nbody: int) -> np.ndarray:
     return a
 
 
-@PARALLEL_JIT
-def plate_geometry(x, F, body, ptype, tT, td0, axes, n, tn, tm):
-    """n_k and m_k (module docstring) of the owned thin-plate particles; F of a particle whose
-    deformation gradient is not yet computed (det F <= 0) is taken as the identity."""
-    dim = x.shape[1]
-    for k in numba.prange(n):
-        if ptype[k] != SOLID or tT[k] <= 0.0:
-            continue
-        a = axes[body[k]]
-        if dim == 2:
-            f00 = F[k, 0, 0]
-            f01 = F[k, 0, 1]
-            f10 = F[k, 1, 0]
-            f11 = F[k, 1, 1]
+def build(jit, cell_key):
+    """The per-particle bodies of the plate geometry and of the culling (module docstring), for
+    the CPU (``CPU_JIT``, the drivers below) and the GPU (parsph.cuda.kernels); ``cell_key`` is
+    sph.cells.neighbour_cell compiled for the same target. Returns (is_thin, plate_one,
+    thin_cell_key, candidates, cull_row)."""
+
+    @jit
+    def is_thin(ptype, tT, k):
+        return ptype[k] == SOLID and tT[k] > 0.0
+
+    @jit
+    def f_or_identity(F, f, r, c, ok):
+        """F[f, r, c], or the identity's entry where F is not a deformation gradient (det <= 0)."""
+        if ok:
+            return F[f, r, c]
+        return 1.0 if r == c else 0.0
+
+    @jit
+    def plate_one(k, f, a, x, F, td0, tn, tm):
+        """n_k and m_k of thin-plate particle k (store row) of a body with normal axis a, from its
+        deformation gradient F[f] (f: k's row in F): n_k = cof(F) N0 / |cof(F) N0|, proportional
+        to F^-T N0 for det F > 0 (Nanson), m_k = x_k - d0_k n_k. cof(F) N0 applies F to the
+        in-plane directions only; F's through-thickness column (poorly resolved by 2 layers) is not
+        used. A particle whose F is not yet computed (det F <= 0) takes F = I."""
+        if x.shape[1] == 2:
+            f00 = F[f, 0, 0]
+            f01 = F[f, 0, 1]
+            f10 = F[f, 1, 0]
+            f11 = F[f, 1, 1]
             if f00 * f11 - f01 * f10 <= 0.0:
                 f00 = 1.0
                 f01 = 0.0
                 f10 = 0.0
                 f11 = 1.0
-            # cof(F) N0 (proportional to F^-T N0 for det F > 0): F applied to the in-plane direction
-            # only, rotated; F's through-thickness column (poorly resolved by 2 layers) is not used
+            # 2D: cof(F) N0 is F's in-plane column rotated by -90 degrees
             if a == 0:
                 c0 = f11
                 c1 = -f01
             else:
                 c0 = -f10
                 c1 = f00
-            nn = np.sqrt(c0 * c0 + c1 * c1)
+            nn = math.sqrt(c0 * c0 + c1 * c1)
             tn[k, 0] = c0 / nn
             tn[k, 1] = c1 / nn
             tm[k, 0] = x[k, 0] - td0[k] * tn[k, 0]
             tm[k, 1] = x[k, 1] - td0[k] * tn[k, 1]
         else:
-            M = np.empty((3, 3))
+            det = (F[f, 0, 0] * (F[f, 1, 1] * F[f, 2, 2] - F[f, 1, 2] * F[f, 2, 1])
+                   - F[f, 0, 1] * (F[f, 1, 0] * F[f, 2, 2] - F[f, 1, 2] * F[f, 2, 0])
+                   + F[f, 0, 2] * (F[f, 1, 0] * F[f, 2, 1] - F[f, 1, 1] * F[f, 2, 0]))
+            ok = det > 0.0
+            a1 = (a + 1) % 3
+            a2 = (a + 2) % 3
+            # cofactor column a: cof(F)_{r a} = F_{r1 a1} F_{r2 a2} - F_{r1 a2} F_{r2 a1}, (r, r1, r2) cyclic
+            n0 = (f_or_identity(F, f, 1, a1, ok) * f_or_identity(F, f, 2, a2, ok)
+                  - f_or_identity(F, f, 1, a2, ok) * f_or_identity(F, f, 2, a1, ok))
+            n1 = (f_or_identity(F, f, 2, a1, ok) * f_or_identity(F, f, 0, a2, ok)
+                  - f_or_identity(F, f, 2, a2, ok) * f_or_identity(F, f, 0, a1, ok))
+            n2 = (f_or_identity(F, f, 0, a1, ok) * f_or_identity(F, f, 1, a2, ok)
+                  - f_or_identity(F, f, 0, a2, ok) * f_or_identity(F, f, 1, a1, ok))
+            nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+            tn[k, 0] = n0 / nn
+            tn[k, 1] = n1 / nn
+            tn[k, 2] = n2 / nn
             for r in range(3):
-                for c in range(3):
-                    M[r, c] = F[k, r, c]
-            det = (M[0, 0] * (M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1]) - M[0, 1] * (M[1, 0] * M[2, 2] - M[1, 2] * M[2, 0])
-                   + M[0, 2] * (M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0]))
-            if det <= 0.0:
-                for r in range(3):
-                    for c in range(3):
-                        M[r, c] = 1.0 if r == c else 0.0
-            # cofactor column a: cof(F)_{r a} = (F^-T det F)_{r a}
-            nv = np.empty(3)
-            for r in range(3):
-                r1 = (r + 1) % 3
-                r2 = (r + 2) % 3
-                a1 = (a + 1) % 3
-                a2 = (a + 2) % 3
-                nv[r] = M[r1, a1] * M[r2, a2] - M[r1, a2] * M[r2, a1]
-            nn = np.sqrt(nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2])
-            for r in range(3):
-                tn[k, r] = nv[r] / nn
                 tm[k, r] = x[k, r] - td0[k] * tn[k, r]
 
+    @jit
+    def dist2(x, i, j):
+        r2 = 0.0
+        for d in range(x.shape[1]):
+            t = x[i, d] - x[j, d]
+            r2 += t * t
+        return r2
 
-@numba.njit(cache=True, inline="always")
-def _crosses(x, gid, tn, tm, i, j, k, r2tan):
-    """True if segment x_i x_j crosses thin particle k's mid-surface patch (module docstring)."""
-    dim = x.shape[1]
-    a = i
-    b = j
-    if gid[j] < gid[i]:
-        a = j
-        b = i
-    da = 0.0
-    db = 0.0
-    for d in range(dim):
-        da += (x[a, d] - tm[k, d]) * tn[k, d]
-        db += (x[b, d] - tm[k, d]) * tn[k, d]
-    if not ((da < 0.0 and db > 0.0) or (da > 0.0 and db < 0.0)):
-        return False
-    t = da / (da - db)
-    qn = 0.0
-    q2 = 0.0
-    for d in range(dim):
-        q = x[a, d] + t * (x[b, d] - x[a, d]) - tm[k, d]
-        q2 += q * q
-        qn += q * tn[k, d]
-    return q2 - qn * qn <= r2tan
+    @jit
+    def crosses(x, gid, tn, tm, i, j, k, r2tan):
+        """True if segment x_i x_j crosses thin particle k's mid-surface patch (module docstring);
+        the same answer for (i, j) and (j, i): the segment starts at the lower gid."""
+        dim = x.shape[1]
+        a = i
+        b = j
+        if gid[j] < gid[i]:
+            a = j
+            b = i
+        da = 0.0
+        db = 0.0
+        for d in range(dim):
+            da += (x[a, d] - tm[k, d]) * tn[k, d]
+            db += (x[b, d] - tm[k, d]) * tn[k, d]
+        if not ((da < 0.0 and db > 0.0) or (da > 0.0 and db < 0.0)):
+            return False
+        t = da / (da - db)
+        qn = 0.0
+        q2 = 0.0
+        for d in range(dim):
+            q = x[a, d] + t * (x[b, d] - x[a, d]) - tm[k, d]
+            q2 += q * q
+            qn += q * tn[k, d]
+        return q2 - qn * qn <= r2tan
+
+    @jit
+    def thin_cell_key(k, coords, ptype, tT, cmin, ncell):
+        """The linear key of thin-plate particle k's cell in the rank's window; -1 off thin plates."""
+        if not is_thin(ptype, tT, k):
+            return -1
+        key = 0
+        for d in range(coords.shape[1] - 1, -1, -1):
+            key = key * ncell[d] + (coords[k, d] - cmin[d])
+        return key
+
+    @jit
+    def candidates(i, j, x, gid, ptype, tT, tn, tm, coords, order, cell_start, cmin, ncell, cflag, r2max, r2tan, buf,
+                   cap):
+        """The thin-plate particles k within 2h of x_i, found in the 3^dim cells around i's cell (the
+        cell list of the last build: as for the neighbour list, every particle within 2h now is
+        there). j < 0: returns their number and writes the first ``cap`` of them to buf. j >= 0:
+        returns 1 if the pair (i, j) crosses the patch of one of them within 2h of x_j too (the
+        search stops there), else 0 (``culled``'s search-again branch)."""
+        three = x.shape[1] == 3
+        noff = 27 if three else 9
+        cnt = 0
+        for o in range(noff):
+            key = cell_key(coords, i, o, cmin, ncell, three)
+            if key < 0 or cflag[key] == 0:
+                continue
+            for q in range(cell_start[key], cell_start[key + 1]):
+                k = order[q]
+                if is_thin(ptype, tT, k) and dist2(x, i, k) < r2max:
+                    if j >= 0:
+                        if dist2(x, j, k) < r2max and crosses(x, gid, tn, tm, i, j, k, r2tan):
+                            return 1
+                    else:
+                        if cnt < cap:
+                            buf[cnt] = k
+                        cnt += 1
+        return cnt
+
+    @jit
+    def culled(i, j, nk, buf, cap, x, gid, ptype, tT, tn, tm, r2max, r2tan, coords, order, cell_start, cmin, ncell,
+               cflag):
+        """True if the pair (i, j) crosses the patch of one of i's nk candidates: from buf when
+        they all fit (nk <= cap), else by searching i's cells again (the same set: the answer, an
+        "any", does not depend on the order the candidates are tried in)."""
+        if nk <= cap:
+            for c in range(nk):
+                k = buf[c]
+                if dist2(x, j, k) < r2max and crosses(x, gid, tn, tm, i, j, k, r2tan):
+                    return True
+            return False
+        return candidates(i, j, x, gid, ptype, tT, tn, tm, coords, order, cell_start, cmin, ncell, cflag, r2max, r2tan,
+                          buf, 0) > 0
+
+    @jit
+    def cull_row(i, nk, buf, cap, x, gid, ptype, tT, tn, tm, start, nbr, r2max, r2tan, coords, order, cell_start,
+                 cmin, ncell, cflag, cstart, out, fill):
+        """Row i of the culled list: its neighbours j, in list order, less the non-thin j within 2h
+        whose pair crosses a candidate's patch; counted (fill = False, into cstart[i + 1]) or
+        written from out[cstart[i]] on (fill = True). nk, buf, cap: i's candidates (``candidates``;
+        nk = 0 for a thin-plate particle, whose pairs are all kept)."""
+        base = cstart[i] if fill else 0
+        if nk == 0:  # most rows: nothing to cull, the row as it is
+            if fill:
+                for q in range(start[i], start[i + 1]):
+                    out[base + q - start[i]] = nbr[q]
+            else:
+                cstart[i + 1] = start[i + 1] - start[i]
+            return
+        cnt = 0
+        for q in range(start[i], start[i + 1]):
+            j = nbr[q]
+            keep = True
+            if not is_thin(ptype, tT, j) and dist2(x, i, j) < r2max:
+                keep = not culled(i, j, nk, buf, cap, x, gid, ptype, tT, tn, tm, r2max, r2tan, coords, order,
+                                  cell_start, cmin, ncell, cflag)
+            if keep:
+                if fill:
+                    out[base + cnt] = j
+                cnt += 1
+        if not fill:
+            cstart[i + 1] = cnt
+
+    return is_thin, plate_one, thin_cell_key, candidates, cull_row
 
 
-@numba.njit(cache=True, inline="always")
-def _dist2(x, i, j):
-    r2 = 0.0
-    for d in range(x.shape[1]):
-        t = x[i, d] - x[j, d]
-        r2 += t * t
-    return r2
+_is_thin, _plate_one, _thin_cell_key, _candidates, _cull_row = build(CPU_JIT, neighbour_cell)
+
+
+@PARALLEL_JIT
+def plate_geometry(x, F, body, ptype, tT, td0, axes, n, tn, tm):
+    """n_k and m_k (module docstring) of the owned thin-plate particles (F: the store's)."""
+    for kk in numba.prange(n):
+        k = np.int64(kk)
+        if _is_thin(ptype, tT, k):
+            _plate_one(k, k, axes[body[k]], x, F, td0, tn, tm)
 
 
 @numba.njit(cache=True)
 def _thin_cells(coords, ptype, tT, cmin, ncell, ntot):
     """1 for every cell (of the rank's window) holding a thin-plate particle."""
     flag = np.zeros(ntot, np.int8)
-    dim = coords.shape[1]
     for k in range(coords.shape[0]):
-        if ptype[k] == SOLID and tT[k] > 0.0:
-            key = 0
-            for d in range(dim - 1, -1, -1):
-                key = key * ncell[d] + (coords[k, d] - cmin[d])
+        key = _thin_cell_key(k, coords, ptype, tT, cmin, ncell)
+        if key >= 0:
             flag[key] = 1
     return flag
-
-
-@numba.njit(cache=True, inline="always")
-def _candidates(i, x, ptype, tT, coords, order, cell_start, cmin, ncell, cflag, r2max, buf, fill):
-    """Thin-plate particles within 2h of x_i, found in the 3^dim cells around i's cell (the cell
-    list of the last build: as for the neighbour list, every particle within 2h now is there);
-    written to buf when ``fill``. Returns their number."""
-    three = x.shape[1] == 3
-    noff = 27 if three else 9
-    cnt = 0
-    for o in range(noff):
-        key = neighbour_cell(coords, i, o, cmin, ncell, three)
-        if key < 0 or cflag[key] == 0:
-            continue
-        for q in range(cell_start[key], cell_start[key + 1]):
-            k = order[q]
-            if ptype[k] == SOLID and tT[k] > 0.0 and _dist2(x, i, k) < r2max:
-                if fill:
-                    buf[cnt] = k
-                cnt += 1
-    return cnt
 
 
 @PARALLEL_JIT
@@ -214,53 +297,35 @@ def _cull_count_or_fill(x, gid, ptype, tT, tn, tm, start, nbr, n, r2max, r2tan, 
     empty = np.empty(0, np.int64)
     for ii in numba.prange(n):
         i = np.int64(ii)  # the prange index may be unsigned: int64 + uint64 would unify to float64
-        base = cstart[i] if fill else 0
-        ithin = ptype[i] == SOLID and tT[i] > 0.0
         nk = 0
         cand = empty
-        if not ithin:
-            nk = _candidates(i, x, ptype, tT, coords, order, cell_start, cmin, ncell, cflag, r2max, empty, False)
+        if not _is_thin(ptype, tT, i):
+            nk = _candidates(i, -1, x, gid, ptype, tT, tn, tm, coords, order, cell_start, cmin, ncell, cflag, r2max,
+                             r2tan, empty, 0)
             if nk > 0:
                 cand = np.empty(nk, np.int64)
-                _candidates(i, x, ptype, tT, coords, order, cell_start, cmin, ncell, cflag, r2max, cand, True)
-        if nk == 0:
-            # most rows: nothing to cull, copy the row as it is
-            if fill:
-                for q in range(start[i], start[i + 1]):
-                    out[base + q - start[i]] = nbr[q]
-            else:
-                cstart[i + 1] = start[i + 1] - start[i]
-            continue
-        cnt = 0
-        for q in range(start[i], start[i + 1]):
-            j = np.int64(nbr[q])
-            keep = True
-            if not (ptype[j] == SOLID and tT[j] > 0.0) and _dist2(x, i, j) < r2max:
-                for c in range(nk):
-                    k = cand[c]
-                    if _dist2(x, j, k) < r2max and _crosses(x, gid, tn, tm, i, j, k, r2tan):
-                        keep = False
-                        break
-            if keep:
-                if fill:
-                    out[base + cnt] = j
-                cnt += 1
-        if not fill:
-            cstart[i + 1] = cnt
+                _candidates(i, -1, x, gid, ptype, tT, tn, tm, coords, order, cell_start, cmin, ncell, cflag, r2max,
+                            r2tan, cand, nk)
+        _cull_row(i, nk, cand, nk, x, gid, ptype, tT, tn, tm, start, nbr, r2max, r2tan, coords, order, cell_start,
+                  cmin, ncell, cflag, cstart, out, fill)
+
+
+def cull_radii(h: float, dp: float, dim: int) -> tuple[float, float]:
+    """(r2max, r2tan) of the culling: the squared support 4 h^2 and the squared patch tolerance R^2."""
+    R = (0.6 if dim == 2 else 0.75) * dp
+    return 4.0 * h * h, R * R
 
 
 def cull(x, gid, ptype, tT, tn, tm, start, nbr, n: int, h: float, dp: float, cells):
     """The neighbour list (start, nbr) without the pairs that cross a thin plate (module docstring).
     ``cells``: the cell list of the last neighbour build (parsph.sph.cells.CellList). Returns a
     new CSR (cstart, cnbr); the order of the kept neighbours is unchanged."""
-    dim = x.shape[1]
-    r2max = 4.0 * h * h
-    R = (0.6 if dim == 2 else 0.75) * dp
+    r2max, r2tan = cull_radii(h, dp, x.shape[1])
     ntot = int(np.prod(cells.ncell))
     cflag = _thin_cells(cells.coords, ptype, tT, cells.cmin, cells.ncell, ntot)
     cstart = np.zeros(n + 1, dtype=np.int64)
     dummy = np.empty(0, dtype=nbr.dtype)
-    args = (x, gid, ptype, tT, tn, tm, start, nbr, n, r2max, R * R, cells.coords, cells.order, cells.cell_start,
+    args = (x, gid, ptype, tT, tn, tm, start, nbr, n, r2max, r2tan, cells.coords, cells.order, cells.cell_start,
             cells.cmin, cells.ncell, cflag, cstart)
     _cull_count_or_fill(*args, dummy, False)
     np.cumsum(cstart, out=cstart)

@@ -91,7 +91,7 @@ FIELDS: dict[str, Field] = {
         _f("inner", np.int8, "scalar", "1", "1 for fluid particles in Omega_IN (away from the free surface)", "output"),
         _f("surface", np.int8, "scalar", "1", "1 for free-surface fluid particles (div r below the threshold)", "output"),
         _f("tn", np.float64, "vector", "1", "thin plate: unit normal of the mid-surface at a structure particle, F^-T N0 normalised (zero off thin plates)", "work"),
-        _f("tm", np.float64, "vector", "m", "thin plate: the mid-surface point of a structure particle's thickness column, x - d0 F N0", "work"),
+        _f("tm", np.float64, "vector", "m", "thin plate: the mid-surface point of a structure particle's thickness column, x - d0 n (n: tn)", "work"),
         _f("tT", np.float64, "scalar", "m", "thin plate: reference thickness of the plate a structure particle belongs to (0: not a thin plate; derived, not checkpointed)", "work"),
         _f("td0", np.float64, "scalar", "m", "thin plate: reference offset (X - X_mid).N0 of a structure particle from the mid-surface (derived)", "work"),
         _f("psd", np.float64, "sides", "Pa", "thin plate: pressure a structure particle presents to the fluid on its - and + side (Adami extrapolation from that side's fluid only)", "output"),

@@ -1,5 +1,5 @@
 """The CUDA backend on a real device: the device stepper against the CPU Simulation over 100 steps,
-positions equal to relative 1e-12 (issue 6), 2D and 3D, fluid + walls and FSI.
+positions equal to relative 1e-12 (issue 6), 2D and 3D, fluid + walls and FSI, thin plates included.
 
 Skipped (with the reason) where numba-cuda is missing, where no CUDA device is visible, or
 under the simulator (tests/unit/test_cuda_backend.py covers that). Run on a GPU node with
@@ -80,6 +80,11 @@ RUNS = {
                                                        "fluid.hpdc=true"]),
     "fsi_2d_single_rate": (CASES / "fsi_smoke_2d.yaml", ["structures[0].thin=false", "fsi.subcycling=false"]),
     "fsi_3d": (None, []),
+    # thin plates (parsph.fsi.thin: plate geometry and culled lists on the device): the FSI smoke
+    # plate as a thin plate in 2D (fsi_smoke_2d at dp = 0.02 is 2 particles thick), and the 3D case's
+    "thin_plate_2d": (CASES / "fsi_smoke_2d.yaml", ["particles.dp=0.02", "structures[0].thin=true",
+                                                    "fluid.vem=true", "fluid.hpdc=true"]),
+    "thin_plate_3d": (None, ["structures[0].thin=true"]),
 }
 
 
@@ -103,3 +108,5 @@ def test_device_stepper_equals_cpu_after_100_steps(name, case3d):
           bool(np.array_equal(gpu.store.x, cpu.store.x)))
     assert rel["x"] <= 1e-12, rel
     assert abs(gpu.t - cpu.t) <= 1e-12 * cpu.t
+    if name.startswith("thin_plate"):  # the culling ran (100 steps: the water reaches the plate)
+        assert gpu.thin and cpu.culled == gpu.culled, (cpu.culled, gpu.culled)

@@ -7,7 +7,8 @@ on every run (by gid): the fluid gets a velocity field of 1 m/s and its bottom r
 is put on top of the column, across the cut, so that the first list build (at the first step)
 moves the cut and migrates them; later builds follow every few steps. The runs go through
 Simulation.run (diagnostics, health checks and the final checkpoint sync the device state to
-the host) for 5 steps (``STEPS``), sub-cycled and single-rate:
+the host) for 5 steps (``STEPS``), sub-cycled, single-rate, and sub-cycled with the plate as a
+thin plate (parsph.fsi.thin: water on both sides, pairs across it culled):
 
   * 1 rank, CPU: the reference;
   * 2 ranks, CPU: the halo traffic (bytes of every refresh) and the builds the device run must
@@ -41,6 +42,10 @@ STEPS = 5
 RUNS = {
     "subcycled": ["fsi.added_mass_limit=1.0", "fsi.interface_limit=1.0"],
     "single_rate": ["fsi.subcycling=false"],
+    # the plate as a thin plate (parsph.fsi.thin) with water on both sides: pairs across it are
+    # culled on the device from the host's cell list (several ranks)
+    "thin_plate": ["structures[0].thin=true", "fluid_blocks[0].hi=[0.2, 0.12]", "fsi.added_mass_limit=1.0",
+                   "fsi.interface_limit=1.0"],
 }
 
 # E = 3e5 Pa: the structures' CFL step binds in the single-rate run and needs 2 sub-steps in the
@@ -111,17 +116,12 @@ def _run(case_path, sets, out, comm, cuda: bool) -> dict:
     return {"code": code, "seconds": time.perf_counter() - t0, "ghosts_start": ghosts0, "ghosts_end": _ghosts(sim),
             "owned_end": int(sim.store.n_owned), "builds": int(sim.builds), "migrated": int(sim.halo.migrated),
             "rebalances": int(sim.rebalances), "refresh_bytes": int(sim.halo.bytes["refresh"]),
-            "substeps": int(sim.substeps), "dt": float(sim.dt), "cuts": [float(c) for c in sim.slabs.bounds[1:-1]]}
+            "substeps": int(sim.substeps), "dt": float(sim.dt), "culled": int(sim.culled), "thin": bool(sim.thin), "cuts": [float(c) for c in sim.slabs.bounds[1:-1]]}
 
 
 def main(case_path, out_dir) -> None:
-    from parsph.cuda import kernels
     from parsph.parallel.comm import SerialComm, world
 
-    # the simulator runs every thread of a block as a Python thread, idle ones too: small blocks
-    # cost a third of the time here. No kernel uses shared memory or block synchronisation, so
-    # the block size cannot change a result.
-    kernels.TPB = 16
     comm = world()
     assert comm.size == 2, "run under mpiexec -n 2"
     out = Path(out_dir)
@@ -224,6 +224,16 @@ if __name__ != "__main__":
         bad = {k: v for k, v in worst.items() if not v <= TOL}
         assert not bad, f"2-rank CUDA differs from 1-rank CPU: {bad}"
         print(f"{run}: 2-rank CUDA vs 1-rank CPU: max relative difference {max(worst.values()):.3e}, bitwise {bitwise}")
+
+    def test_thin_plate_culls_the_same_pairs(runs):
+        """The thin-plate run culled pairs on the device, the same number as the CPU on each rank
+        (at the last fluid evaluation); the other runs have no thin plate."""
+        _, reports, _ = runs
+        for rank, rep in enumerate(reports):
+            r = rep["thin_plate"]
+            assert r["cuda2"]["thin"] and r["cuda2"]["culled"] == r["cpu2"]["culled"], (rank, r)
+            assert not rep["subcycled"]["cuda2"]["thin"]
+        assert sum(rep["thin_plate"]["cuda2"]["culled"] for rep in reports) > 0
 
     def test_runs_stay_small(runs):
         _, reports, seconds = runs

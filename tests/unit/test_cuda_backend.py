@@ -16,6 +16,10 @@ as a script with the variable set), which prints one JSON report, and the tests 
     gate (translation) removed mid-run equal the CPU after 10 and 9 steps, and differ from the
     CPU run with the motions switched off (so the comparison can fail); a plate whose clamp the
     rolling tank carries (structures[k].clamped_to, sub-cycled) after 3 steps;
+  * thin plates (parsph.fsi.thin, plates thinner than the kernel support, fluid on both sides):
+    the plate geometry and the culled list on the device equal the CPU's exactly, also when a
+    row's candidates overflow the device's local buffer (the search-again branch), and the
+    stepper equals the CPU with culling on, in 2D and 3D;
   * every kernel launched there also compiles for the real CUDA target (PTX for sm_90 through
     NVVM, no GPU needed) without FMA contraction: a second subprocess, without the simulator,
     skipped where NVVM/NVRTC are not installed.
@@ -77,6 +81,53 @@ domain: {lo: [-0.2, -0.2], hi: [0.5, 0.4]}
 time: {end: 1.0}
 """
 
+# thin plates (parsph.fsi.thin): a 2-particle plate (thinner than 2h) with water on both sides,
+# clamped at its root, so that pairs across it are culled from the first step
+CASE_THIN_2D = """
+case: {name: cuda_thin_2d, description: small 2D tank with water on both sides of a thin elastic plate}
+dim: 2
+gravity: [0.0, -9.81]
+particles: {dp: 0.02, skin: 0.0}
+fluid: {u_ref: 2.0, viscosity: artificial, alpha: 0.1, vem: true, hpdc: true}
+fluid_blocks:
+  - {name: left, lo: [0.0, 0.0], hi: [0.18, 0.2]}
+  - {name: right, lo: [0.22, 0.0], hi: [0.4, 0.1]}
+walls:
+  tanks:
+    - {name: tank, lo: [0.0, 0.0], hi: [0.4, 0.3]}
+structures:
+  - name: plate
+    lo: [0.18, -0.04]
+    hi: [0.22, 0.15]
+    material: {model: saint_venant_kirchhoff, rho0: 1000.0, E: 1.0e6, nu: 0.3}
+    hourglass: {kind: dynamic}
+    clamps:
+      - {lo: [0.1, -0.1], hi: [0.3, 0.0]}
+time: {end: 1.0}
+"""
+
+CASE_THIN_3D = """
+case: {name: cuda_thin_3d, description: small 3D tank with water on both sides of a thin elastic plate}
+dim: 3
+gravity: [0.0, 0.0, -9.81]
+particles: {dp: 0.025, h_over_dp: 1.3, skin: 0.0}
+fluid: {u_ref: 1.5, viscosity: artificial, alpha: 0.05, vem: true, hpdc: true}
+fluid_blocks:
+  - {name: left, lo: [0.0, 0.0, 0.0], hi: [0.1, 0.05, 0.1]}
+  - {name: right, lo: [0.15, 0.0, 0.0], hi: [0.25, 0.05, 0.05]}
+walls:
+  tanks:
+    - {name: tank, lo: [0.0, 0.0, 0.0], hi: [0.25, 0.05, 0.15], layers: 1}
+structures:
+  - name: plate
+    lo: [0.1, 0.0, -0.025]
+    hi: [0.15, 0.05, 0.125]
+    material: {model: saint_venant_kirchhoff, rho0: 1100.0, E: 2.0e5, nu: 0.4}
+    clamps:
+      - {lo: [0.05, -0.1, -0.05], hi: [0.2, 0.2, 0.0]}
+time: {end: 1.0}
+"""
+
 CASE_GATE = """
 case: {name: cuda_gate, description: small 2D dam break through a lifted gate that is removed}
 dim: 2
@@ -123,7 +174,8 @@ def _sim(yaml_path, sets):
 
 def _case_files(tmp):
     files = {}
-    for key, text in (("3d", CASE_3D), ("tank", CASE_TANK), ("gate", CASE_GATE)):
+    for key, text in (("3d", CASE_3D), ("tank", CASE_TANK), ("gate", CASE_GATE), ("thin2d", CASE_THIN_2D),
+                      ("thin3d", CASE_THIN_3D)):
         path = Path(tmp) / f"cuda_{key}.yaml"
         path.write_text(text)
         files[key] = (path, [])
@@ -417,6 +469,74 @@ def kernel_checks(yaml_path, sets) -> dict:
     return out
 
 
+def thin_kernel_checks(yaml_path, sets) -> dict:
+    """The thin-plate kernels (fsi.thin: plate geometry, cell flags, culling) against the CPU on a
+    perturbed state: {name: max rel diff} (0 = bitwise), and the numbers that make the
+    comparison able to fail (pairs culled, a row whose candidates exceed the small buffer)."""
+    from numba import cuda
+
+    from parsph.cuda import kernels as K
+    from parsph.cuda.cells import DeviceCells, inclusive_scan
+    from parsph.fsi import thin
+    from parsph.particles.fields import FLUID, SOLID
+
+    sim = _sim(yaml_path, sets)
+    assert sim.thin, "the case has no thin plate"
+    s, dim = sim.store, sim.dim
+    rng = np.random.default_rng(11)
+    f = s.ptype == FLUID
+    sol = s.ptype == SOLID
+    s.x[f] += 0.1 * sim.dp * rng.standard_normal((f.sum(), dim))
+    s.x[sol] += 0.05 * sim.dp * rng.standard_normal((sol.sum(), dim))
+    sim.build_neighbours()
+    s, n, nl, up = sim.store, sim.store.n_owned, sim.nlist, cuda.to_device
+    out = {}
+    # plate geometry from a perturbed F; one thin row with det F < 0 takes F = I
+    rows = np.flatnonzero((s.ptype[:n] == SOLID) & (s.tT[:n] > 0))
+    s.F[rows] = np.eye(dim) + 0.2 * rng.standard_normal((len(rows), dim, dim))
+    s.F[rows[0]] = np.diag([-1.0] + [1.0] * (dim - 1))  # det F = -1
+    tn_c, tm_c = np.zeros((s.n, dim)), np.zeros((s.n, dim))
+    thin.plate_geometry(s.x, s.F, s.body, s.ptype, s.tT, s.td0, sim.thin_axes, n, tn_c, tm_c)
+    tn_d, tm_d = up(np.zeros((s.n, dim))), up(np.zeros((s.n, dim)))
+    X, PT, TT = up(s.x), up(s.ptype), up(s.tT)
+    for b in sim.bodies.list:  # per body, compact rows as the stepper launches them
+        idx = np.ascontiguousarray(b.idx[: b.n_own].astype(np.int64))
+        K.launch(K.k_plate, len(idx), up(idx), up(np.ascontiguousarray(s.F[idx])), int(sim.thin_axes[b.index]), X, PT,
+                 TT, up(s.td0), tn_d, tm_d, len(idx))
+    out["plate_geometry"] = max(_rel(tn_d.copy_to_host(), tn_c), _rel(tm_d.copy_to_host(), tm_c))
+    out["identity_normal"] = float(np.abs(tn_c[rows[0]] - np.eye(dim)[sim.thin[0][1]]).max())
+    s.tn[:], s.tm[:] = tn_c, tm_c  # a geometry off the lattice: more pairs cross, at odd angles
+    cs_c, cn_c = thin.cull(s.x, s.gid, s.ptype, s.tT, s.tn, s.tm, nl.start, nl.nbr, n, sim.h, sim.dp, sim.cells)
+    out["culled_pairs"] = int(len(nl.nbr) - len(cn_c))
+    # the cell list on the device (as the stepper's, one rank: the store is in cell order)
+    dc = DeviceCells(sim.cells.origin, sim.cells.cs, sim.r_list, dim)
+    dc.sort(up(s.xb), up(s.gid), n)
+    dc.permuted(up(sim.cells.coords), n)
+    flag = up(np.zeros(dc.ntot, np.int8))
+    K.launch(K.k_thin_cells, n, dc.coords, PT, TT, dc.cmin, dc.ncell, flag, n)
+    flag_c = thin._thin_cells(sim.cells.coords, s.ptype, s.tT, sim.cells.cmin, sim.cells.ncell, dc.ntot)
+    out["thin_cells"] = 0.0 if np.array_equal(flag.copy_to_host(), flag_c) else float("inf")
+    r2max, r2tan = thin.cull_radii(sim.h, sim.dp, dim)
+    counts = np.zeros(n, np.int64)
+    for i in np.flatnonzero(s.ptype[:n] != SOLID):  # the most candidates a row has
+        counts[i] = thin._candidates(i, -1, s.x, s.gid, s.ptype, s.tT, s.tn, s.tm, sim.cells.coords, sim.cells.order,
+                                     sim.cells.cell_start, sim.cells.cmin, sim.cells.ncell, flag_c, r2max, r2tan,
+                                     np.empty(0, np.int64), 0)
+    out["max_candidates"] = int(counts.max())
+    for name, cap in (("cull", K.CULL_CAP), ("cull_search_again", 1)):
+        cstart = up(np.zeros(n + 1, np.int64))
+        cnbr = cuda.device_array(max(1, len(nl.nbr)), dtype=np.int32)
+        args = (X, up(s.gid), PT, TT, up(s.tn), up(s.tm), up(nl.start), up(nl.nbr), n, r2max, r2tan, dc.coords,
+                dc.order, dc.cell_start, dc.cmin, dc.ncell, flag, cstart)
+        K.launch(K.k_cull, n, *args, cnbr, False, cap)
+        inclusive_scan(cstart)
+        K.launch(K.k_cull, n, *args, cnbr, True, cap)
+        cs_d = cstart.copy_to_host()
+        same = np.array_equal(cs_d, cs_c) and np.array_equal(cnbr.copy_to_host()[: cs_d[-1]], cn_c)
+        out[name] = 0.0 if same else float("inf")
+    return out
+
+
 def stepper_check(yaml_path, sets, steps) -> dict:
     """CPU Simulation and DeviceStepper side by side for ``steps`` steps: {field: max rel diff}."""
     from parsph.cuda.driver import DeviceStepper
@@ -440,6 +560,9 @@ def stepper_check(yaml_path, sets, steps) -> dict:
     out = {f: _rel(gpu.store.arrays[f], cpu.store.arrays[f]) for f in ("x", "v", "rho", "p", "a")}
     if cpu.bodies:
         out.update({f: _rel(gpu.store.arrays[f], cpu.store.arrays[f]) for f in ("afsi", "F", "pk1", "alpha")})
+    if cpu.thin:  # the plate geometry and the per-side boundary values, and the pairs culled
+        out.update({f: _rel(gpu.store.arrays[f], cpu.store.arrays[f]) for f in ("tn", "tm", "psd", "vwsd")})
+        out["culled"] = [int(cpu.culled), int(gpu.culled)]
     out["t"] = _rel(gpu.t, cpu.t)
     out["builds_equal"] = 0.0 if gpu.builds == cpu.builds else float("inf")
     out["list_equal"] = 0.0 if np.array_equal(gpu.nlist.nbr, cpu.nlist.nbr) else float("inf")
@@ -470,6 +593,9 @@ STEPPER_RUNS = {
                                               "structures[0].hourglass.kind=dynamic"], 2),
     "fsi_2d_single_rate": ("2d", ["fsi.subcycling=false"], 2),
     "fsi_3d_subcycled": ("3d", ["particles.skin=0.0"], 2),
+    # thin plates (parsph.fsi.thin): culled lists, one-sided boundary, sub-cycled, VEM + HPDC
+    "thin_plate_2d": ("thin2d", [], 2),
+    "thin_plate_3d": ("thin3d", [], 2),
 }
 MOTION_RUNS = {
     "rolling_tank_2d": ("tank", [], 10),
@@ -581,6 +707,14 @@ def main(path_out):
             except Exception as e:  # reported, the tests fail with the message
                 res["kernels"][key] = {"error": f"{type(e).__name__}: {e}"}
             res["seconds"][f"kernels_{key}"] = time.perf_counter() - t0
+        for key in ("thin2d", "thin3d"):
+            t0 = time.perf_counter()
+            yaml_path, sets = files[key]
+            try:
+                res["kernels"][key] = thin_kernel_checks(yaml_path, sets)
+            except Exception as e:
+                res["kernels"][key] = {"error": f"{type(e).__name__}: {e}"}
+            res["seconds"][f"kernels_{key}"] = time.perf_counter() - t0
         for name, (key, extra, steps) in {**STEPPER_RUNS, **MOTION_RUNS}.items():
             t0 = time.perf_counter()
             yaml_path, sets = files[key]
@@ -627,9 +761,24 @@ if __name__ != "__main__":
         for k in ("x", "v", "rho", "p", "a", "t"):
             assert res[k] <= TOL, f"{name}: {k} differs by {res[k]:.3e} (relative)"
         assert res["builds_equal"] == 0.0 and res["list_equal"] == 0.0, res
-        for k in ("afsi", "F", "pk1", "alpha"):
+        for k in ("afsi", "F", "pk1", "alpha", "tn", "tm", "psd", "vwsd"):
             if k in res:
                 assert res[k] <= TOL, f"{name}: {k} differs by {res[k]:.3e}"
+        if name.startswith("thin_plate"):  # the culling ran and dropped the same pairs
+            assert res["culled"][0] == res["culled"][1] > 0, res["culled"]
+
+    @pytest.mark.parametrize("dim", ["thin2d", "thin3d"])
+    def test_thin_plate_kernels_equal_cpu(report, dim):
+        """Plate geometry, cell flags and the culled list on the device are the CPU's exactly, with
+        the candidates in the local buffer and with a buffer of one (every row with two or more
+        candidates takes the search-again branch); not vacuous: pairs are culled, rows have many
+        candidates, and the det F <= 0 row got the reference normal."""
+        res = report["kernels"][dim]
+        assert "error" not in res, res.get("error")
+        for k in ("plate_geometry", "thin_cells", "cull", "cull_search_again"):
+            assert res[k] <= TOL, f"{dim}: {k} differs ({res[k]})"
+        assert res["culled_pairs"] > 0 and res["max_candidates"] > 1, res
+        assert res["identity_normal"] < 1e-15, res
 
     @pytest.mark.parametrize("name", list(MOTION_RUNS))
     def test_device_wall_motion_is_the_cpu_motion(report, name):
