@@ -8,6 +8,8 @@
 #   Without divergence control: --set fluid.vem=false --set fluid.hpdc=false.
 # Thin plate: at dp = 0.002 the plate is two particles thick, thinner than the kernel support:
 #   the thin-plate treatment is on automatically (parsph.fsi.thin; the run log says so).
+#   The measurements below ran without the thin-plate contact force (fsi.contact_stiffness,
+#   default 0.1 since 2026-12-14; fluid.wcsph "Contact with thin plates"), not re-run since.
 # The gate: its lift reaches 15 g, and Adami's (g - a_w) term then gave the gate particles above
 #   the water's top corner a negative pressure that pulled the corner into the gate, which carried
 #   it out of the domain (health-check stop at t = 0.17 s). walls.pressure_clip = accelerating

@@ -15,6 +15,8 @@
 # Thin plate: at dp = 0.002 the plate is 2 particles thick, thinner than the kernel support
 #   (4 dp): the thin-plate treatment (parsph.fsi.thin) is on automatically; all its particles use
 #   F1st (the F2nd moment matrix of a two-layer plate is singular).
+#   The measurements below ran without the thin-plate contact force (fsi.contact_stiffness,
+#   default 0.1 since 2026-12-14; fluid.wcsph "Contact with thin plates"), not re-run since.
 # Tiers (runtimes measured here, 2 shared cores; see the 3D section of benchmarks/README.md):
 #   CI     (very coarse, ~1-3 min here): the coarse tier's equivalent plate at dp = 0.02:
 #          --set particles.dp=0.02 --set walls.boxes[0].hi=[0.28,0.2,0.45]

@@ -20,6 +20,10 @@
 #   0.25; 838 of the 897 outputs below 0.5 dp have the closest fluid particle at the tip's
 #   height); fluid mass exact; tip seen from the tank 0.2970 .. 0.3127 m (-7.5 .. +8.2 mm), in
 #   space -14.7 .. +15.8 mm; |F_x| <= 56 N/m. The frequency criterion (1.5-5 s) is not measured.
+#   Continued to t = 1.63 s (same set-up): windows 1.2-1.6 s 0.25 0.32 0.53 0.22 0.42 dp; median
+#   0.72 dp, 14 % below 0.5 dp, 1.5 % below 0.25, min 0.058 dp (/work/runs/case3_mounted here).
+#   All of the above ran without the thin-plate contact force (fsi.contact_stiffness, default
+#   0.1 since 2026-12-14; fluid.wcsph "Contact with thin plates").
 # Thin plate: at dp = 0.002 the plate is two particles thick, thinner than the kernel support
 #   (4 dp): the thin-plate treatment is on automatically (parsph.fsi.thin; the run log says so).
 # Measured (dp = 0.002, 1 thread, 2026-12-14), min fluid-structure distance per 0.1 s window

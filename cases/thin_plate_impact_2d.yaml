@@ -20,6 +20,12 @@
 #   structures, 2026-12-14): default 0.48 dp, 6.4 %, 0.007 dp; with g = 9.80 instead of 9.81
 #   0.52 dp, 5.2 %, 0.026 dp (the old code: 0.52 dp, 4.1 %, 0.108 dp): the flow is chaotic and
 #   two samples per code do not separate the change from the scatter.
+#   With the thin-plate contact force (fsi.contact_radius 0.75 dp, fsi.contact_stiffness 0.1, the
+#   defaults since 2026-12-14; fluid.wcsph "Contact with thin plates"): median 0.68 dp, below
+#   0.5 dp in 1.0 % of the outputs from the first contact on, never below 0.25 dp, minimum 0.47 dp
+#   (without it, same code: 0.48 dp, 55 %, 6.5 % below 0.25 dp, 0.007 dp). The criterion below
+#   (every output > 0.5 dp) still fails, by 0.03 dp, in 6 of 600 outputs. The mean force on the
+#   plate over 0.1-0.2 s and 0.2-0.3 s: 113.7 and 56.1 N/m with it, 114.4 and 54.1 without.
 # Tiers: CI (this file, dp = 0.004); finer: --set particles.dp=0.002 with the plate box
 #   lo [0.2, -0.02], hi [0.204, 0.08].
 case:

@@ -245,6 +245,15 @@ class Fsi:
                                    "plate on the fluid's kernel-scale layer, which grows as dp shrinks. Measured on case "
                                    "3's plate: a 1446 Hz ringing grew at omega_i dt = 0.078 (dp = 0.002, added_mass_limit "
                                    "0.05) and decayed at 0.054; 0.069 and below stayed stable at dp = 0.004. 0 switches it off")
+    contact_radius: float = param(0.75, min=0.0, max=1.0, max_exclusive=True, unit="dp",
+                                  help="thin plates: range r_c of the fluid-plate contact force, in particle "
+                                  "spacings; below the lattice spacing, so fluid at rest beside a plate never feels it "
+                                  "(parsph.fluid.wcsph, 'Contact with thin plates')")
+    contact_stiffness: float = param(0.1, min=0.0, help="thin plates: kappa of the contact force kappa c_f^2 / r_c "
+                                     "(1 - r/r_c)^2 on a fluid particle within r_c of a plate particle (the plate gets "
+                                     "the opposite); its barrier kappa c_f^2 / 3 stops a particle up to 0.26 c_f at "
+                                     "0.1. It keeps zero-pressure fluid (free surfaces, splashes) out of plates two "
+                                     "particles thick. 0 switches it off")
     structure_acceleration: bool = param(False, help="use the structure's mean acceleration over the previous step in "
                                          "the (g - a) term of the wall pressure extrapolation of structure particles. "
                                          "Off by default: the one-step lag makes it an explicit feedback that drives "

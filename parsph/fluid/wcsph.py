@@ -45,6 +45,29 @@ extrapolation to its position with j's wall pressure clip (parsph.boundary.walls
 coupling gives the structure particle the opposite of all of them. Copies are not used by the
 divergence kernels (fluid.divergence): near a plate their boundary sums are incomplete.
 
+Contact with thin plates (``fsi.contact_radius`` r_c in dp, ``fsi.contact_stiffness`` kappa): a
+fluid particle i closer than r_c to thin-plate particle j (the particle itself, not its copies)
+gets, besides the boundary terms above,
+    a_i += kappa c_f^2 / r_c (1 - r/r_c)^2 r_ij / r,        r = |r_ij| < r_c,
+and the coupling gives j the opposite of m_i times it (parsph.fsi.coupling, from this same
+function). It is the gradient of the pair potential kappa c_f^2 / 3 (1 - r/r_c)^3 (per unit mass of
+i): central and conservative, so momentum, angular momentum and energy keep their balance. Why:
+the Adami boundary pushes with the fluid's pressure, which is about 0 at a free surface or a
+splash front, and the one-sided boundary of a thin plate changes sides once a particle has passed
+its mid-surface, so nothing kept such particles out of a 2-layer plate (the impact case
+cases/thin_plate_impact_2d.yaml: half of all outputs had a particle closer than 0.5 dp, 6.4 %
+closer than 0.25 dp, down to 0.007 dp). The idea is the repulsive boundary force of Monaghan
+(1994) and Monaghan & Kajtar (2009), here only inside r_c: with r_c = 0.75 dp (default) it never
+acts at the lattice spacing dp of fluid at rest beside a plate, so the Adami boundary alone
+carries hydrostatic and slow flows. kappa = 0.1 (default) puts the barrier kappa c_f^2 / 3 at the
+kinetic energy of a particle at 0.26 c_f = 2.6 U_ref, above any speed the fluid's sound speed
+allows. Measured on the impact case: fraction of outputs below 0.5 dp 54 % -> 1.0 %, minimum
+0.007 -> 0.47 dp, mean force on the plate over 0.1-0.2 s and 0.2-0.3 s within 0.6 % and 3.8 % of
+the run without. ``fsi.contact_stiffness: 0`` switches it off. Its stiffness at contact,
+omega = sqrt(2 kappa) c_f / r_c, is 0.24 / dt of the acoustic step (CFL 0.2, h = 2 dp) at the
+defaults: well inside the explicit integrator's stable range, and the force limit of the fluid
+step (stepping.timestep) sees its acceleration like any other.
+
 Suction at boundary pairs (``walls.suction``, default structures): the pressure term of a
 fluid-structure pair uses max(p_i + p_j, 0) in place of p_i + p_j, so structures push the fluid but
 never pull it. Tensile pressures at walls are mostly the WCSPH tensile instability (at a flow
@@ -144,10 +167,10 @@ def build(jit, f_kernel):
     def thin_boundary(xi0, xi1, xi2, vi0, vi1, vi2, v, j, dx, dy, dz, three, rhoi, pi, mj, h, a_d, c0, rho0, gvec,
                       eta2, viscosity, nu, alpha_av, no_slip, plates):
         """Fluid particle i against thin-plate particle j (module docstring): j with the pressure
-        and ghost velocity of i's side, and its copies. Returns i's acceleration from them and their
+        and ghost velocity of i's side, and its copies, and the contact force. Returns i's acceleration from them and their
         continuity term sum_c (u_ij . r_ic) F_ic V_c; the FSI coupling (parsph.fsi.coupling) gives
         j the opposite of the acceleration, from this same function."""
-        aw, tn, tm, tT, psd, vwsd, clip_mode, suction_mode = plates
+        aw, tn, tm, tT, psd, vwsd, clip_mode, suction_mode, contact_r, contact_k = plates
         suction = pair_suction(suction_mode, True)  # thin plates are structures
         r2max = 4.0 * h * h
         sd = thin_side(xi0, xi1, xi2, j, tm, tn, three)
@@ -186,12 +209,21 @@ def build(jit, f_kernel):
             ax += t0
             ay += t1
             az += t2
+        if contact_k > 0.0:
+            # contact (module docstring): (kappa c_f^2 / r_c) (1 - r/r_c)^2 r_ij / r inside r_c
+            rr = np.sqrt(dx * dx + dy * dy + dz * dz)
+            if rr < contact_r and rr > 0.0:
+                q = 1.0 - rr / contact_r
+                kk = contact_k * c0 * c0 / contact_r * q * q / rr
+                ax += kk * dx
+                ay += kk * dy
+                az += kk * dz
         return ax, ay, az, dri
 
     @jit
     def fluid_rates_one(i, x, v, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
                         diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
-        # plates = (aw, tn, tm, tT, psd, vwsd, clip_mode, suction): one tuple, because a call with more
+        # plates = (aw, tn, tm, tT, psd, vwsd, clip_mode, suction, contact_r, contact_k): one tuple, because a call with more
         # than 30 arguments compiles to CALL_FUNCTION_EX, which Numba cannot inline
         tT = plates[3]  # the plate thickness marks thin-plate particles (thin_boundary reads the rest)
         suction_mode = plates[7]
@@ -301,9 +333,10 @@ def fluid_rates(x, v, vw, rho, p, m, ptype, start, nbr, n, h, a_d, gvec, c0, rho
 
 
 def no_thin_plates(n: int, dim: int, clip_mode: int = 1, suction: int = 2) -> tuple:
-    """(aw, tn, tm, tT, psd, vwsd, clip_mode, suction) for a particle set without thin plates:
+    """(aw, tn, tm, tT, psd, vwsd, clip_mode, suction, contact_r, contact_k) for a particle set
+    without thin plates (no contact then):
     the ``plates`` argument of ``fluid_rates`` and ``fsi.coupling.structure_force`` for callers
     outside Simulation (the clip mode only acts on thin-plate copies, so it does not matter here;
     suction is the walls.suction mode, default structures as in a case)."""
     return (np.zeros((n, dim)), np.zeros((n, dim)), np.zeros((n, dim)), np.zeros(n), np.zeros((n, 2)),
-            np.zeros((n, 2, dim)), int(clip_mode), int(suction))
+            np.zeros((n, 2, dim)), int(clip_mode), int(suction), 0.0, 0.0)

@@ -120,25 +120,35 @@ def thin_plate_impact(tmp_path, *extra):
 
 
 def test_thin_plate_impact_keeps_the_fluid_out(tmp_path):
-    """A dam break onto a rigid 2-layer plate (impact, run-up, overtopping). With walls.suction =
-    structures (the default: structures push the fluid, never pull it) the fluid keeps to the
-    plate's faces: from the first contact on, median min fluid-plate distance 0.48 dp, below
-    0.25 dp in 6.4 % of the outputs (measured 2026-12-14 after the tank's floor stopped overlapping
-    the plate's root; 0.51 dp and 4.8 % before, within the run-to-run scatter of this chaotic
-    flow: g = 9.80 instead of 9.81 gives 0.52 dp and 5.2 %; the plate is clamped entirely, so the
-    fluid steps at its acoustic CFL step, 28 s here). The 0.5 dp bar of VALIDATION.md case 3
-    is not met at every instant (single outputs down to 0.007 dp at this resolution): the bars
-    here are on the median and on the fraction of time inside, about midway between this state
-    and the earlier scheme's (next test)."""
+    """A dam break onto a rigid 2-layer plate (impact, run-up, overtopping). With the defaults
+    (walls.suction = structures: structures push the fluid, never pull it; the thin-plate contact
+    force, fsi.contact_radius 0.75 dp and fsi.contact_stiffness 0.1) the fluid keeps out of the
+    plate: from the first contact on, median min fluid-plate distance 0.68 dp, below 0.5 dp in
+    1.0 % of the outputs, minimum 0.47 dp (measured 2026-12-14; the plate is clamped entirely, so
+    the fluid steps at its acoustic CFL step, 28 s here). The 0.5 dp bar of VALIDATION.md case 3
+    is not met at every instant (6 of 600 outputs, by up to 0.03 dp): the bars here leave room for
+    the scatter of this chaotic flow and are far from the state without the contact force (next
+    test, slow tier: 0.48 dp, 55 %, down to 0.007 dp)."""
     d = thin_plate_impact(tmp_path)
-    assert np.median(d) > 0.4 and (d < 0.25).mean() < 0.15, (np.median(d), (d < 0.25).mean())
+    assert np.median(d) > 0.6 and (d < 0.5).mean() < 0.05 and d.min() > 0.35, \
+        (np.median(d), (d < 0.5).mean(), d.min())
+
+
+@pytest.mark.slow
+def test_thin_plate_impact_without_contact_lets_the_fluid_in(tmp_path):
+    """The same case with the contact force off (fsi.contact_stiffness = 0): the pressure-only
+    boundary lets fluid in where the pressure is about 0 (the run-up and the overtopping jet) and
+    once past the plate's mid-surface a particle is pushed on through (median 0.48 dp, below 0.5
+    dp in 55 % and below 0.25 dp in 6.5 % of the outputs, down to 0.007 dp): the bars of the test
+    above see the failure (slow tier only, to keep CI short)."""
+    d = thin_plate_impact(tmp_path, "--set", "fsi.contact_stiffness=0")
+    assert np.median(d) < 0.55 and (d < 0.5).mean() > 0.3 and d.min() < 0.1, (np.median(d), (d < 0.5).mean(), d.min())
 
 
 @pytest.mark.slow
 def test_thin_plate_impact_with_suction_lets_the_fluid_in(tmp_path):
     """The same case with walls.suction = allow (Adami's symmetric pressure term, the earlier
-    scheme): the fluid sat inside the plate much of the time (median 0.29 dp, below 0.25 dp in
-    42 % of the outputs, down to 0.011 dp), which shows the bars of the test above can see the
-    failure (slow tier only, to keep CI short)."""
-    d = thin_plate_impact(tmp_path, "--set", "walls.suction=allow")
+    scheme) and without the contact force: the fluid sat inside the plate much of the time
+    (median 0.29 dp, below 0.25 dp in 42 % of the outputs, down to 0.011 dp; slow tier only)."""
+    d = thin_plate_impact(tmp_path, "--set", "walls.suction=allow", "--set", "fsi.contact_stiffness=0")
     assert np.median(d) < 0.35 and (d < 0.25).mean() > 0.3, (np.median(d), (d < 0.25).mean())

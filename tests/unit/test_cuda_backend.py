@@ -480,7 +480,8 @@ def thin_kernel_checks(yaml_path, sets) -> dict:
     from parsph.fsi import thin
     from parsph.particles.fields import FLUID, SOLID
 
-    sim = _sim(yaml_path, sets)
+    # contact radius 0.99 dp: the perturbed fluid beside the plate comes inside it (fluid.wcsph)
+    sim = _sim(yaml_path, list(sets) + ["fsi.contact_radius=0.99"])
     assert sim.thin, "the case has no thin plate"
     s, dim = sim.store, sim.dim
     rng = np.random.default_rng(11)
@@ -534,6 +535,37 @@ def thin_kernel_checks(yaml_path, sets) -> dict:
         cs_d = cstart.copy_to_host()
         same = np.array_equal(cs_d, cs_c) and np.array_equal(cnbr.copy_to_host()[: cs_d[-1]], cn_c)
         out[name] = 0.0 if same else float("inf")
+
+    # fluid rates and coupling force over the culled list: one-sided boundary, copies, contact
+    from parsph.fluid import wcsph
+    from parsph.fsi import coupling
+
+    sim.dt = 1e-4
+    sim.fluid_rates()  # the CPU's extrapolation, plate geometry and culled list
+    s, fl = sim.store, sim.case.fluid
+    cs, cn = sim.fluid_lists
+    pl = sim.plates()
+    rc = pl[8]
+    out["contact_pairs"] = int(sum(1 for i in np.flatnonzero(s.ptype[:n] == FLUID) for j in cn[cs[i]:cs[i + 1]]
+                                   if s.tT[j] > 0 and np.sqrt(((s.x[i] - s.x[j]) ** 2).sum()) < rc))
+    diff, visc = wcsph.DIFFUSION[fl.diffusion], wcsph.VISCOSITY[fl.viscosity]
+    no_slip = sim.case.walls.slip == "no_slip"
+    a_c, dr_c, fs_c = np.zeros((s.n, dim)), np.zeros(s.n), np.zeros((s.n, dim))
+    wcsph.fluid_rates(s.x, s.v, s.vw, s.rho, s.p, s.mf, s.ptype, cs, cn, n, sim.h, sim.a_d, sim.gvec, sim.c0,
+                      sim.rho0, diff, fl.delta, visc, fl.nu, fl.alpha, no_slip, a_c, dr_c, s.inner, True, pl)
+    coupling.structure_force(s.x, s.v, s.vw, s.rho, s.p, s.mf, s.m, s.ptype, cs, cn, n, sim.h, sim.a_d, sim.c0, visc,
+                             fl.nu, fl.alpha, no_slip, s.inner, True, s.pvem, True, s.psi, True, fs_c, sim.rho0,
+                             sim.gvec, pl)
+    pl_d = tuple(up(np.ascontiguousarray(a)) for a in pl[:6]) + tuple(pl[6:])
+    X, V, VW, R, P, G = up(s.x), up(s.v), up(s.vw), up(s.rho), up(s.p), up(np.ascontiguousarray(sim.gvec))
+    CS, CN, PT, IN = up(cs), up(cn), up(s.ptype), up(s.inner)
+    a_d, dr_d, fs_d = up(np.zeros((s.n, dim))), up(np.zeros(s.n)), up(np.zeros((s.n, dim)))
+    K.launch(K.k_fluid_rates, n, X, V, VW, R, P, up(s.mf), PT, CS, CN, n, sim.h, sim.a_d, G, sim.c0, sim.rho0, diff,
+             fl.delta, visc, fl.nu, fl.alpha, no_slip, a_d, dr_d, IN, True, pl_d)
+    K.launch(K.k_structure_force, n, X, V, VW, R, P, up(s.mf), up(s.m), PT, CS, CN, n, sim.h, sim.a_d, sim.c0, visc,
+             fl.nu, fl.alpha, no_slip, IN, True, up(s.pvem), True, up(s.psi), True, fs_d, sim.rho0, G, pl_d)
+    out["thin_fluid_rates"] = max(_rel(a_d.copy_to_host(), a_c), _rel(dr_d.copy_to_host(), dr_c))
+    out["thin_structure_force"] = _rel(fs_d.copy_to_host(), fs_c)
     return out
 
 
@@ -771,13 +803,16 @@ if __name__ != "__main__":
     def test_thin_plate_kernels_equal_cpu(report, dim):
         """Plate geometry, cell flags and the culled list on the device are the CPU's exactly, with
         the candidates in the local buffer and with a buffer of one (every row with two or more
-        candidates takes the search-again branch); not vacuous: pairs are culled, rows have many
-        candidates, and the det F <= 0 row got the reference normal."""
+        candidates takes the search-again branch), and so are the fluid rates and the coupling
+        force over the culled list (one-sided boundary, copies, contact force); not vacuous: pairs
+        are culled, rows have many candidates, fluid particles are inside the contact radius, and
+        the det F <= 0 row got the reference normal."""
         res = report["kernels"][dim]
         assert "error" not in res, res.get("error")
-        for k in ("plate_geometry", "thin_cells", "cull", "cull_search_again"):
+        for k in ("plate_geometry", "thin_cells", "cull", "cull_search_again", "thin_fluid_rates",
+                  "thin_structure_force"):
             assert res[k] <= TOL, f"{dim}: {k} differs ({res[k]})"
-        assert res["culled_pairs"] > 0 and res["max_candidates"] > 1, res
+        assert res["culled_pairs"] > 0 and res["max_candidates"] > 1 and res["contact_pairs"] > 0, res
         assert res["identity_normal"] < 1e-15, res
 
     @pytest.mark.parametrize("name", list(MOTION_RUNS))

@@ -224,3 +224,47 @@ def test_two_levels_kept_apart_with_the_hydrostatic_difference(tmp_path):
                       "--set", "structures[0].thin=false") == 0
     _, dmin_plain = _force_and_distance(plain)
     assert dmin_plain < 0.0025, dmin_plain
+
+
+def test_contact_force_is_the_stated_central_force_and_balances(tmp_path):
+    """fsi.contact_radius / fsi.contact_stiffness (fluid.wcsph, "Contact with thin plates"): a
+    fluid particle i moved to 0.4 dp of thin-plate particle j, every other plate particle farther
+    than r_c = 0.75 dp. The fluid rates with the contact minus those without are exactly
+    kappa c_f^2 / r_c (1 - r/r_c)^2 r_ij / r on i and zero on every other fluid particle; the
+    coupling force on j differs by exactly -m_i times that, and on no other plate particle."""
+    def state(*sets):
+        sim = sim_of(TWO_LEVELS, tmp_path, *sets)
+        s = sim.store
+        sol = np.flatnonzero(s.ptype == SOLID)
+        j = sol[np.argmin(np.abs(s.x[sol, 0] - 0.195) + np.abs(s.x[sol, 1] - 0.105))]  # left layer, mid-height
+        f = np.flatnonzero(s.ptype == FLUID)
+        i = f[np.argmin(((s.x[f] - s.x[j]) ** 2).sum(axis=1))]
+        gi, gj = int(s.gid[i]), int(s.gid[j])
+        s.x[i] = s.x[j] + [-0.4 * sim.dp, 0.0]
+        sim.build_neighbours()  # reorders the particles
+        sim.fluid_rates()
+        row = {int(g): k for k, g in enumerate(s.gid[: s.n_owned])}
+        return sim, row[gi], row[gj]
+
+    on, i, j = state()
+    off, i2, j2 = state("fsi.contact_stiffness=0")
+    assert (i, j) == (i2, j2) and np.array_equal(on.store.gid, off.store.gid)
+    s, dp = on.store, on.dp
+    assert s.tT[j] > 0 and s.ptype[i] == FLUID
+    sol = s.ptype == SOLID
+    d = np.sqrt(((s.x[sol] - s.x[i]) ** 2).sum(axis=1))
+    assert np.sort(d)[0] == pytest.approx(0.4 * dp) and np.sort(d)[1] > 0.75 * dp
+    fc = on.case.fsi
+    assert (fc.contact_radius, fc.contact_stiffness) == (0.75, 0.1)  # the defaults
+    rc, r = fc.contact_radius * dp, 0.4 * dp
+    rij = s.x[i] - s.x[j]
+    expect = fc.contact_stiffness * on.c0 ** 2 / rc * (1 - r / rc) ** 2 * rij / r
+    da = s.a - off.store.a
+    np.testing.assert_allclose(da[i], expect, rtol=1e-9)
+    others = np.flatnonzero(s.ptype[: s.n_owned] == FLUID)
+    others = others[others != i]
+    assert np.abs(da[others]).max() == 0.0
+    dfs = s.m[:, None] * (s.afsi - off.store.afsi)
+    np.testing.assert_allclose(dfs[j], -s.mf[i] * expect, rtol=1e-9)
+    assert np.abs(np.delete(dfs[sol], np.flatnonzero(np.flatnonzero(sol) == j), axis=0)).max() == 0.0
+    assert np.linalg.norm(expect) > 10 * abs(on.gvec[1])  # a real push: over 10 g here
