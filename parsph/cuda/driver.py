@@ -53,8 +53,8 @@ holding thin-plate particles (``k_thin_cells``), the kept-pair counts per row, t
 fill (``k_cull``, two passes, as the CPU's count and fill) into a buffer of the full list's
 capacity. Every fluid kernel of the evaluation then reads the culled list, and the per-side
 boundary values (psd, vwsd) go with the structures' halo refresh. A row keeps up to
-``kernels.CULL_CAP`` candidate plate particles in local memory; a row with more (a finer plate
-than h = 2 dp gives) searches its cells again per pair, with the same result. On several ranks
+``kernels.CULL_CAP`` candidate plate particles in local memory; a row with more (h/dp well above
+2 in 3D) searches its cells again per pair, with the same result. On several ranks
 the culling reads the host's cell list of the last build (``DeviceCells.load_cells``). The
 tested result is the CPU's bitwise: the same kept pairs in the same order.
 
@@ -381,8 +381,7 @@ class DeviceStepper:
             # the other plate arrays are never read
             self.no_plates = (cuda.device_array((1, dim)), cuda.device_array((1, dim)), cuda.to_device(np.zeros(n)),
                               cuda.device_array((1, 2)), cuda.device_array((1, 2, dim)))
-        self.cull_cap = K.CULL_CAP
-        self.cstart = self.cnbr = None
+        self.cnbr = None  # the culled list's buffer (thin plates), sized to the full list's capacity
         self.cells = DeviceCells(sim.cells.origin, sim.cells.cs, sim.r_list, dim)
         self.bodies = [DeviceBody(b, s, dim) for b in sim.bodies.list if b.n_own > 0]
         self.dhgc_k = sim.bodies.dhgc_k
@@ -450,6 +449,8 @@ class DeviceStepper:
         arrs = list(self.d.values()) + [self.div, self.acc, self.scr1, self.scr2]
         if self.vfl is not None:
             arrs.append(self.vfl)
+        if self.cnbr is not None:
+            arrs.append(self.cnbr)
         for db in self.bodies:
             arrs += db.arrays()
         return int(sum(a.nbytes for a in arrs)) + self.cells.nbytes()
@@ -667,10 +668,10 @@ class DeviceStepper:
         K.launch(K.k_fill, 1, cstart, 0, 1)  # cstart[0] = 0; the count pass writes the rest
         args = (d["x"], d["gid"], d["ptype"], d["tT"], d["tn"], d["tm"], cl.start, cl.nbr, n, r2max, r2tan,
                 cl.coords, cl.order, cl.cell_start, cl.cmin, cl.ncell, flag, cstart)
-        K.launch(K.k_cull, n, *args, self.cnbr, False, self.cull_cap)
+        K.launch(K.k_cull, n, *args, self.cnbr, False, K.CULL_CAP)
         inclusive_scan(cstart)
         total = int(cstart[n:n + 1].copy_to_host()[0])
-        K.launch(K.k_cull, n, *args, self.cnbr, True, self.cull_cap)
+        K.launch(K.k_cull, n, *args, self.cnbr, True, K.CULL_CAP)
         self.culled = int(cl.n_entries - total)
         return cstart, self.cnbr
 
