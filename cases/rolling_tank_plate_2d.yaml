@@ -24,6 +24,14 @@
 #   0.72 dp, 14 % below 0.5 dp, 1.5 % below 0.25, min 0.058 dp (/work/runs/case3_mounted here).
 #   All of the above ran without the thin-plate contact force (fsi.contact_stiffness, default
 #   0.1 since 2026-12-14; fluid.wcsph "Contact with thin plates").
+#   With the contact force (this file, dp = 0.002, 1 thread, 2026-12-14, to t = 1.00 s, 0.6 s of
+#   flow per hour on a shared machine; /work/runs/case3_contact here): min fluid-structure
+#   distance per 0.1 s window 0.86 0.74 0.73 0.67 0.69 0.66 0.66 0.63 0.65 0.65 dp, every output
+#   above 0.5 dp (min 0.625 dp at t = 0.71 s, at the tip's height; median 0.80 dp), where the run
+#   without it had 0.86 0.74 0.51 0.36 0.43 0.06 0.14 0.21 0.10 0.24 over the same windows (15 %
+#   of its outputs below 0.5 dp). Same response otherwise: tip seen from the tank -7.8 .. +3.3 mm
+#   (without: -7.5 .. +3.3), plate kinetic energy <= 8.9e-4 J/m (9.2e-4), |F_x| <= 40 N/m (41),
+#   fluid mass exact. The distance criterion passes to 1 s; 1-5 s and the frequency are not run.
 # Thin plate: at dp = 0.002 the plate is two particles thick, thinner than the kernel support
 #   (4 dp): the thin-plate treatment is on automatically (parsph.fsi.thin; the run log says so).
 # Measured (dp = 0.002, 1 thread, 2026-12-14), min fluid-structure distance per 0.1 s window
