@@ -50,8 +50,8 @@ Thin plates (parsph.fsi.thin) run on the device at the CPU's points of Simulatio
 the structures' pass 1 (F), the plate geometry (``kernels.k_plate``, per body over its compact
 rows: n_k, m_k from the body's compact F), the ghosts' tn, tm, then the culled list: the cells
 holding thin-plate particles (``k_thin_cells``), the kept-pair counts per row, their scan and the
-fill (``k_cull``, two passes, as the CPU's count and fill) into a buffer of the full list's
-capacity. Every fluid kernel of the evaluation then reads the culled list, and the per-side
+fill (``k_cull``, two passes, as the CPU's count and fill; ``cull_list``) into a buffer of the
+full list's capacity. Every fluid kernel of the evaluation then reads the culled list, and the per-side
 boundary values (psd, vwsd) go with the structures' halo refresh. A row keeps up to
 ``kernels.CULL_CAP`` candidate plate particles in local memory; a row with more (h/dp well above
 2 in 3D) searches its cells again per pair, with the same result. On several ranks
@@ -308,6 +308,28 @@ class DeviceHalo:
         fl, fr = self.halo._swap(pack(0), pack(1), counts[2], counts[3], "refresh")
         unpack(2, fl)
         unpack(3, fr)
+
+
+def cull_list(x, gid, ptype, tT, tn, tm, cells, n: int, h: float, dp: float, out, cap: int = K.CULL_CAP):
+    """fsi.thin.cull on the device over the list of ``cells`` (DeviceCells: start, nbr, cell list):
+    the flags of the cells holding thin-plate particles (``k_thin_cells``), the kept-pair counts
+    of rows 0..n-1, their inclusive scan and the fill into ``out`` (``k_cull``, two passes as the
+    CPU's count and fill). Returns (start, total entries). ``cap``: the candidates a row keeps in
+    local memory (below kernels.CULL_CAP only to test the search-again branch)."""
+    r2max, r2tan = thin.cull_radii(h, dp, x.shape[1])
+    flag = cuda.device_array(cells.ntot, dtype=np.int8)
+    K.launch(K.k_fill, cells.ntot, flag, 0, cells.ntot)
+    rows = cells.coords.shape[0]
+    K.launch(K.k_thin_cells, rows, cells.coords, ptype, tT, cells.cmin, cells.ncell, flag, rows)
+    start = cuda.device_array(n + 1, dtype=np.int64)
+    K.launch(K.k_fill, 1, start, 0, 1)  # start[0] = 0; the count pass writes the rest
+    args = (x, gid, ptype, tT, tn, tm, cells.start, cells.nbr, n, r2max, r2tan, cells.coords, cells.order,
+            cells.cell_start, cells.cmin, cells.ncell, flag, start)
+    K.launch(K.k_cull, n, *args, out, False, cap)
+    inclusive_scan(start)
+    total = int(start[n:n + 1].copy_to_host()[0])
+    K.launch(K.k_cull, n, *args, out, True, cap)
+    return start, total
 
 
 def select_gpu(comm) -> int:
@@ -652,26 +674,13 @@ class DeviceStepper:
         return d["tn"], d["tm"], d["tT"], d["psd"], d["vwsd"]
 
     def cull(self):
-        """fsi.thin.cull on the device: the flags of the cells holding thin-plate particles, the
-        culled row counts, their inclusive scan and the fill pass into a buffer of the full list's
-        capacity (a culled list is never longer). Returns the culled CSR (start, nbr); sets
-        ``culled``, the number of pairs dropped."""
-        sim, d, n, cl = self.sim, self.d, self.n, self.cells
-        r2max, r2tan = thin.cull_radii(sim.h, sim.dp, self.dim)
-        flag = cuda.device_array(cl.ntot, dtype=np.int8)
-        K.launch(K.k_fill, cl.ntot, flag, 0, cl.ntot)
-        K.launch(K.k_thin_cells, cl.coords.shape[0], cl.coords, d["ptype"], d["tT"], cl.cmin, cl.ncell, flag,
-                 cl.coords.shape[0])
+        """The culled CSR (start, nbr) of this evaluation (``cull_list``), into a buffer of the full
+        list's capacity (a culled list is never longer); sets ``culled``, the pairs dropped."""
+        sim, d, cl = self.sim, self.d, self.cells
         if self.cnbr is None or self.cnbr.shape[0] < cl.nbr.shape[0]:
             self.cnbr = cuda.device_array(cl.nbr.shape[0], dtype=np.int32)
-        cstart = cuda.device_array(n + 1, dtype=np.int64)
-        K.launch(K.k_fill, 1, cstart, 0, 1)  # cstart[0] = 0; the count pass writes the rest
-        args = (d["x"], d["gid"], d["ptype"], d["tT"], d["tn"], d["tm"], cl.start, cl.nbr, n, r2max, r2tan,
-                cl.coords, cl.order, cl.cell_start, cl.cmin, cl.ncell, flag, cstart)
-        K.launch(K.k_cull, n, *args, self.cnbr, False, K.CULL_CAP)
-        inclusive_scan(cstart)
-        total = int(cstart[n:n + 1].copy_to_host()[0])
-        K.launch(K.k_cull, n, *args, self.cnbr, True, K.CULL_CAP)
+        cstart, total = cull_list(d["x"], d["gid"], d["ptype"], d["tT"], d["tn"], d["tm"], cl, self.n, sim.h, sim.dp,
+                                  self.cnbr)
         self.culled = int(cl.n_entries - total)
         return cstart, self.cnbr
 

@@ -476,7 +476,8 @@ def thin_kernel_checks(yaml_path, sets) -> dict:
     from numba import cuda
 
     from parsph.cuda import kernels as K
-    from parsph.cuda.cells import DeviceCells, inclusive_scan
+    from parsph.cuda.cells import DeviceCells
+    from parsph.cuda.driver import cull_list
     from parsph.fsi import thin
     from parsph.particles.fields import FLUID, SOLID
 
@@ -509,10 +510,12 @@ def thin_kernel_checks(yaml_path, sets) -> dict:
     s.tn[:], s.tm[:] = tn_c, tm_c  # a geometry off the lattice: more pairs cross, at odd angles
     cs_c, cn_c = thin.cull(s.x, s.gid, s.ptype, s.tT, s.tn, s.tm, nl.start, nl.nbr, n, sim.h, sim.dp, sim.cells)
     out["culled_pairs"] = int(len(nl.nbr) - len(cn_c))
-    # the cell list on the device (as the stepper's, one rank: the store is in cell order)
+    # the cell list and the full list on the device (as the stepper's, one rank: the store is in
+    # cell order), the flags of the thin-plate cells, then the stepper's culling (driver.cull_list)
     dc = DeviceCells(sim.cells.origin, sim.cells.cs, sim.r_list, dim)
     dc.sort(up(s.xb), up(s.gid), n)
     dc.permuted(up(sim.cells.coords), n)
+    dc.load_list(nl.start, nl.nbr)
     flag = up(np.zeros(dc.ntot, np.int8))
     K.launch(K.k_thin_cells, n, dc.coords, PT, TT, dc.cmin, dc.ncell, flag, n)
     flag_c = thin._thin_cells(sim.cells.coords, s.ptype, s.tT, sim.cells.cmin, sim.cells.ncell, dc.ntot)
@@ -525,15 +528,10 @@ def thin_kernel_checks(yaml_path, sets) -> dict:
                                      np.empty(0, np.int64), 0)
     out["max_candidates"] = int(counts.max())
     for name, cap in (("cull", K.CULL_CAP), ("cull_search_again", 1)):
-        cstart = up(np.zeros(n + 1, np.int64))
         cnbr = cuda.device_array(max(1, len(nl.nbr)), dtype=np.int32)
-        args = (X, up(s.gid), PT, TT, up(s.tn), up(s.tm), up(nl.start), up(nl.nbr), n, r2max, r2tan, dc.coords,
-                dc.order, dc.cell_start, dc.cmin, dc.ncell, flag, cstart)
-        K.launch(K.k_cull, n, *args, cnbr, False, cap)
-        inclusive_scan(cstart)
-        K.launch(K.k_cull, n, *args, cnbr, True, cap)
+        cstart, total = cull_list(X, up(s.gid), PT, TT, up(s.tn), up(s.tm), dc, n, sim.h, sim.dp, cnbr, cap)
         cs_d = cstart.copy_to_host()
-        same = np.array_equal(cs_d, cs_c) and np.array_equal(cnbr.copy_to_host()[: cs_d[-1]], cn_c)
+        same = total == cs_d[-1] and np.array_equal(cs_d, cs_c) and np.array_equal(cnbr.copy_to_host()[:total], cn_c)
         out[name] = 0.0 if same else float("inf")
 
     # fluid rates and coupling force over the culled list: one-sided boundary, copies, contact
@@ -731,20 +729,13 @@ def main(path_out):
     with tempfile.TemporaryDirectory() as tmp:
         files = _case_files(tmp)
         files["smoke"] = (CASES / "smoke_2d.yaml", [])
-        for key in ("2d", "3d"):
+        checks = {"2d": kernel_checks, "3d": kernel_checks, "thin2d": thin_kernel_checks, "thin3d": thin_kernel_checks}
+        for key, check in checks.items():
             t0 = time.perf_counter()
             yaml_path, sets = files[key]
             try:
-                res["kernels"][key] = kernel_checks(yaml_path, sets)
+                res["kernels"][key] = check(yaml_path, sets)
             except Exception as e:  # reported, the tests fail with the message
-                res["kernels"][key] = {"error": f"{type(e).__name__}: {e}"}
-            res["seconds"][f"kernels_{key}"] = time.perf_counter() - t0
-        for key in ("thin2d", "thin3d"):
-            t0 = time.perf_counter()
-            yaml_path, sets = files[key]
-            try:
-                res["kernels"][key] = thin_kernel_checks(yaml_path, sets)
-            except Exception as e:
                 res["kernels"][key] = {"error": f"{type(e).__name__}: {e}"}
             res["seconds"][f"kernels_{key}"] = time.perf_counter() - t0
         for name, (key, extra, steps) in {**STEPPER_RUNS, **MOTION_RUNS}.items():
