@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 
 from numba import cuda, int64
 
@@ -101,10 +102,16 @@ NO_FMA = disable_fma_contraction()
 # The simulator runs each thread of a block as a Python thread and polls all of them until the
 # block ends: its overhead grows with the threads per block. No kernel here depends on the block
 # size (one thread per row, grid-stride reductions, no shared memory), so the simulator runs
-# smaller blocks; results are the same.
+# smaller blocks; results are the same. Its polling loop is a busy loop on the main thread, so with
+# Python's default 5 ms switch interval the block's threads spend most of their time waiting for
+# the GIL: a 0.1 s interval lets a thread finish its row before the poller takes the GIL back (the
+# 3D thin-plate culling check: 61 s at 5 ms, 24 s at 20 ms, 5.6 s at 50 ms, 4.9 s at 0.2 s).
+# Threads blocked on syncthreads wait on an event and release the GIL, so nothing stalls.
 SIM_TPB = int(os.environ.get("PARSPH_SIM_TPB", "16"))
+SIM_SWITCH_INTERVAL = float(os.environ.get("PARSPH_SIM_SWITCH_INTERVAL", "0.1"))
 if simulator():
     TPB = SIM_TPB
+    sys.setswitchinterval(SIM_SWITCH_INTERVAL)
 
 
 def register_scalar_ufuncs() -> list[str]:

@@ -844,9 +844,12 @@ if __name__ != "__main__":
         assert set(res["fma"]) <= LIBDEVICE_FMA, f"FMA contraction in {sorted(set(res['fma']) - LIBDEVICE_FMA)}"
 
     def test_simulator_runs_stay_small(report):
-        """The checks stay CI-sized (a few hundred particles, well under a few minutes)."""
-        assert all(r.get("n", 0) <= 600 for r in report["stepper"].values())
-        assert sum(report["seconds"].values()) < 400, report["seconds"]
+        """The checks stay CI-sized: a few hundred particles, a few steps. Their wall times are in
+        the report (``seconds``) but not asserted: timing belongs in benchmarks/, and the same run
+        took 4x longer on a loaded CI machine than here."""
+        sizes = {name: r.get("n", 0) for name, r in report["stepper"].items()}
+        assert all(0 < n <= 600 for n in sizes.values()), sizes
+        assert all(steps <= 10 for _, _, steps in {**STEPPER_RUNS, **MOTION_RUNS}.values())
 
 
 if __name__ == "__main__":
