@@ -8,8 +8,20 @@
 #   Without divergence control: --set fluid.vem=false --set fluid.hpdc=false.
 # Thin plate: at dp = 0.002 the plate is two particles thick, thinner than the kernel support:
 #   the thin-plate treatment is on automatically (parsph.fsi.thin; the run log says so).
-#   The measurements below ran without the thin-plate contact force (fsi.contact_stiffness,
-#   default 0.1 since 2026-12-14; fluid.wcsph "Contact with thin plates"), not re-run since.
+#   With the thin-plate contact force (fsi.contact_stiffness 0.1, contact_radius 0.75 dp: the
+#   defaults since 2026-12-14; fluid.wcsph "Contact with thin plates"), this file to 0.3 s
+#   (2026-12-14, 1 thread, 53 min on a shared core, 21 060 steps): first contact t = 0.2420 s
+#   (criterion 0.12-0.25 s), tip +0.0503 m at 0.289 s (upstream dip -1.8 mm); both report
+#   criteria pass. Min fluid-structure distance (diagnostics rows, every 20 steps): 0.356 dp in
+#   the 30 ms after contact (median 0.61 dp, 11 % of rows below 0.5 dp, none below 0.25 dp; the
+#   closest fluid sits on the upstream face 0.01-0.05 m above the floor during the impact), 0.607
+#   dp after that (median 0.69 dp); without the force (the interface_limit run below): 0.025
+#   and 0.315 dp. So the impact still brings fluid within 0.5 dp of the plate (VALIDATION.md's
+#   case 3 bar; case 5 has none). RMS over the rows of div_rms / p_noise_rms: 0.265 1/s / 43 Pa
+#   (0.14 s to contact), 1.04 / 145 (30 ms after), 0.43 / 69 (after), against 0.262 / 43,
+#   0.797 / 121 and 0.406 / 64 without the force: the contact springs add divergence and
+#   pressure noise during the impact. Fluid mass exact.
+#   The measurements below ran without the contact force.
 # The gate: its lift reaches 15 g, and Adami's (g - a_w) term then gave the gate particles above
 #   the water's top corner a negative pressure that pulled the corner into the gate, which carried
 #   it out of the domain (health-check stop at t = 0.17 s). walls.pressure_clip = accelerating

@@ -13,8 +13,10 @@
 #             measured: bottom pressure +2.01 %, max |v| 5.6e-3 m/s: both miss their bars, no leak)
 #        H/dp = 20 --set particles.dp=0.05 (2 000 fluid + 6 200 wall particles, 13 min here on a
 #             loaded machine; measured: bottom pressure +1.053 % (bar 1 %), max |v| 2.97e-3 m/s, no leak)
-#        full (this file, H/dp = 25: 3 600 fluid + 8 800 wall particles, 5 500 steps, ~25 min here on
-#             a loaded machine; not run yet: from the two above it should land near +0.85 %)
+#        full (this file, H/dp = 25: 3 600 fluid + 8 800 wall particles, 5 539 steps, 6.5 min here,
+#             1 thread; measured 2026-12-14: bottom pressure 9 906.95 Pa, +0.988 % (bar 1 %: a
+#             narrow pass), max |v| 2.56e-3 m/s, no leak: all three criteria pass;
+#             test_hydrostatic_tank_3d_full_tier in the slow tier)
 #        fine --set particles.dp=0.02 (H/dp = 50, the 2D full tier's resolution: ~66 000 particles,
 #             11 000 steps: hours here)
 case:

@@ -87,6 +87,17 @@ def test_hydrostatic_tank_3d_h_dp_20(tmp_path):
         assert c["passed"], f"{name}: {c['value']} vs {c['target']} ({c['detail']})"
 
 
+@pytest.mark.slow
+def test_hydrostatic_tank_3d_full_tier(tmp_path):
+    """The case file as is (H/dp = 25, 2 s; ~7 min on an idle core). Measured 2026-12-14: bottom
+    pressure 9 906.95 Pa, +0.988 % (bar 1 %: a narrow pass, on the convergence line of H/dp = 10
+    and 20), max |v| 2.56e-3 m/s (bar 3.13e-3), no leak."""
+    out = tmp_path / "hs3_full"
+    assert run_parsph(TANK, "--out", out, "--quiet") == 0
+    for name, c in criteria(out).items():
+        assert c["passed"], f"{name}: {c['value']} vs {c['target']} ({c['detail']})"
+
+
 # ------------------------------------------------------------------------- cantilever
 
 def test_cantilever_3d_start(tmp_path):

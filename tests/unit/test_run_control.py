@@ -170,3 +170,28 @@ def test_a_list_build_between_predictor_and_corrector_keeps_the_walls_mid_step_p
     motion.apply(s.X[walls][order], t_mid, x)
     assert np.array_equal(s.x[walls][order], x)
     assert np.abs(np.sort(expected, axis=0) - np.sort(s.x[walls], axis=0)).max() < 1e-12
+
+
+def test_progress_eta_follows_the_current_step():
+    """The ETA counts the steps left at the current dt at the recent wall time per step: after an
+    FSI run's step drops 20x at contact, it is 20x the estimate an average since the start gives."""
+    from parsph.log import Log, Progress
+
+    lines = []
+    log = Log(quiet=True)
+    log.info = lines.append
+    p = Progress(log, every=0.0, t_end=1.0, n_particles=10, t0=0.0, step0=0)
+    p.last = 0.0
+    # 100 steps of 1e-3 s in 10 s: 900 steps left at 0.1 s each
+    assert p.eta(0.1, 100, 1e-3, 10.0) == pytest.approx(90.0)
+    p.last, p.last_step = 10.0, 100
+    # the step drops to 5e-5 s: the next 100 steps (another 10 s) reach t = 0.105; 19 900 steps left
+    eta = p.eta(0.105, 200, 5e-5, 20.0)
+    assert eta == pytest.approx(0.895 / 5e-5 * 0.1)
+    average = 20.0 * (1 - 0.105) / 0.105  # the old estimate: elapsed x remaining / done fraction
+    assert eta > 10 * average
+    assert p.eta(1.0, 300, 5e-5, 30.0) == 0.0
+    p.last, p.last_step = 20.0, 200
+    assert p.eta(0.5, 200, 5e-5, 30.0) == float("inf")  # no step since the last line
+    p.update(0.2, 300, 5e-5, force=True)
+    assert len(lines) == 1 and "ETA" in lines[0] and p.last_step == 300
