@@ -41,12 +41,11 @@ class Progress:
     (the wetted interface limit), so the average since the start, which the particle-steps/s
     figure is, would promise the end far too early for the rest of the run."""
 
-    def __init__(self, log: Log, every: float, t_end: float, n_particles: int, t0: float, step0: int):
+    def __init__(self, log: Log, every: float, t_end: float, n_particles: int, step0: int):
         self.log, self.every, self.t_end, self.n = log, every, t_end, n_particles
         self.wall0 = time.perf_counter()
         self.last = self.wall0  # first line after `every` seconds (the first steps include compilation)
-        self.t0, self.step0 = t0, step0
-        self.last_step = step0
+        self.step0 = self.last_step = step0
 
     def eta(self, t: float, step: int, dt: float, now: float) -> float:
         """Seconds to t_end at the current dt and the wall time per step since the last line."""

@@ -940,7 +940,7 @@ class Simulation:
             self.write_snapshot()
         wall0 = time.perf_counter()
         last_ckpt = wall0
-        progress = Progress(log, c.output.progress_every, c.time.end, self.n_total, self.t, self.step)
+        progress = Progress(log, c.output.progress_every, c.time.end, self.n_total, self.step)
         eps_t = 1e-12 * max(c.time.end, 1.0)
         reason = None
         while True:

@@ -174,13 +174,13 @@ def test_a_list_build_between_predictor_and_corrector_keeps_the_walls_mid_step_p
 
 def test_progress_eta_follows_the_current_step():
     """The ETA counts the steps left at the current dt at the recent wall time per step: after an
-    FSI run's step drops 20x at contact, it is 20x the estimate an average since the start gives."""
+    FSI run's step drops 20x at contact, it is 12x the estimate an average since the start gives."""
     from parsph.log import Log, Progress
 
     lines = []
     log = Log(quiet=True)
     log.info = lines.append
-    p = Progress(log, every=0.0, t_end=1.0, n_particles=10, t0=0.0, step0=0)
+    p = Progress(log, every=0.0, t_end=1.0, n_particles=10, step0=0)
     p.last = 0.0
     # 100 steps of 1e-3 s in 10 s: 900 steps left at 0.1 s each
     assert p.eta(0.1, 100, 1e-3, 10.0) == pytest.approx(90.0)
