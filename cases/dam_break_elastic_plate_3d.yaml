@@ -16,7 +16,7 @@
 #   (4 dp): the thin-plate treatment (parsph.fsi.thin) is on automatically; all its particles use
 #   F1st (the F2nd moment matrix of a two-layer plate is singular).
 #   The measurements below ran without the thin-plate contact force (fsi.contact_stiffness,
-#   default 0.1 since 2026-12-14; fluid.wcsph "Contact with thin plates"), not re-run since.
+#   default 0.1 since 2026-12-14; fluid.wcsph "Contact with thin plates") unless they say so.
 # Tiers (runtimes measured here, 2 shared cores; see the 3D section of benchmarks/README.md):
 #   CI     (very coarse, ~1-3 min here): the coarse tier's equivalent plate at dp = 0.02:
 #          --set particles.dp=0.02 --set walls.boxes[0].hi=[0.28,0.2,0.45]
@@ -44,10 +44,25 @@
 #          --set time.end=0.4   (second resolution: the same with dp=0.0125, plate 0.025 thick:
 #          lo=[0.575,0.0,-0.025], E = 12e6 (0.004/0.025)^3 = 49152, rho0 = 185.846, probe x 0.5875)
 #          measured: dp = 0.01 (~80 000 particles) needs ~2 h here on 2 ranks to 0.4 s (not run);
-#          dp = 0.0125 (51 488 particles) on 2 ranks: 18.5 min to t = 0.163 s, no contact yet, then the
-#          health check stopped it (exit 3) as in the CI tier: fluid particles at x = 0.235 m, in the
-#          band of the lifted gate, leave the domain upwards at 9.8 m/s (the gate rises at up to
-#          6.3 m/s at t = 0.085 s and is removed at 0.15 s)
+#          dp = 0.0125 (51 424 particles), before the wall pressure clip: the health check stopped
+#          it at t = 0.163 s (exit 3) as in the CI tier (fluid carried out by the rising gate).
+#   Two resolutions with the default clip and the thin-plate contact force (2026-12-14, gate 4 dp
+#          thick: at dp = 0.0125 walls.boxes[0].hi=[0.25,0.2,0.45]):
+#            dp = 0.02 (CI tier, 20 376 particles, 1 thread, to 0.261 s in 45 min, shared cores):
+#              first contact (|F| > 0.1 N) t = 0.1727 s (without the contact force 0.1720 s);
+#              first tip peak +0.0960 m at 0.253 s; min fluid-structure distance after contact
+#              0.431 dp; fluid mass exact
+#            dp = 0.0125 (2 ranks, to 0.2726 s, 11 500 steps in 1 h 40 min of running): first contact
+#              t = 0.1942 s; tip +0.0624 m at 0.2724 s, still rising (no first peak yet); min
+#              fluid-structure distance after contact 0.349 dp; fluid mass to round-off. Then the
+#              health check stopped it (exit 3, t = 0.2726 s): two fluid particles (a mirror pair in
+#              y) had gone through the floor's 4 wall layers at the plate's upstream root corner
+#              (x = 0.574 m, z = -0.049 m, 44 m/s); 6 fluid particles were more than dp/2 into the
+#              floor there, at the seam of the floor's wall particles and the clamped plate root
+#              (a thin plate here, so its pairs are culled: not yet examined). Not fixed.
+#          The contact comes later on refinement (2D, dp = 0.002: 0.2420 s). Part of that is the
+#          equivalent plate: its upstream face is 0.036 m (dp = 0.02) and 0.021 m (dp = 0.0125)
+#          nearer the gate than the 4 mm plate's, ~12 and ~7 ms at the ~3 m/s front.
 #   full   the original study's resolution, dp = 0.001 (4 particles across the 4 mm plate;
 #          16 M water, ~22 M particles in all; GPU or CPU cluster nodes):
 #          --set particles.dp=0.001   (jobs/dam_break_3d.sbatch)

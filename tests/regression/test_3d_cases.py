@@ -192,7 +192,9 @@ def test_dam_break_3d_ci_tier_first_impact(dam_ci):
     thread). Before the wall pressure clip (walls.pressure_clip) the run stopped at t = 0.179 s: a
     fluid particle carried up by the accelerating gate left the domain. Measured with the clip
     (2026-12-14): first contact t = 0.1720 s (window 0.12-0.25 s), tip displacement positive,
-    +0.090 m (the coarse tier's equivalent plate, E = 12 kPa, bends far)."""
+    +0.090 m (the coarse tier's equivalent plate, E = 12 kPa, bends far). With the thin-plate
+    contact force (the default since), to 0.261 s: contact 0.1727 s, first tip peak +0.0960 m at
+    0.253 s."""
     rc, out = dam_ci
     assert rc == 0, f"exit code {rc}"
     for name, c in criteria(out).items():
