@@ -21,11 +21,11 @@
 #   height); fluid mass exact; tip seen from the tank 0.2970 .. 0.3127 m (-7.5 .. +8.2 mm), in
 #   space -14.7 .. +15.8 mm; |F_x| <= 56 N/m. The frequency criterion (1.5-5 s) is not measured.
 #   Continued to t = 1.63 s (same set-up): windows 1.2-1.6 s 0.25 0.32 0.53 0.22 0.42 dp; median
-#   0.72 dp, 14 % below 0.5 dp, 1.5 % below 0.25, min 0.058 dp (/work/runs/case3_mounted here).
+#   0.72 dp, 14 % below 0.5 dp, 1.5 % below 0.25, min 0.058 dp (the run directory was lost with a machine reset).
 #   All of the above ran without the thin-plate contact force (fsi.contact_stiffness, default
 #   0.1 since 2026-12-14; fluid.wcsph "Contact with thin plates").
 #   With the contact force (this file, dp = 0.002, 1 thread, 2026-12-14, to t = 1.00 s, 0.6 s of
-#   flow per hour on a shared machine; /work/runs/case3_contact here): min fluid-structure
+#   flow per hour on a shared machine; run directory lost with a machine reset): min fluid-structure
 #   distance per 0.1 s window 0.86 0.74 0.73 0.67 0.69 0.66 0.66 0.63 0.65 0.65 dp, every output
 #   above 0.5 dp (min 0.625 dp at t = 0.71 s, at the tip's height; median 0.80 dp), where the run
 #   without it had 0.86 0.74 0.51 0.36 0.43 0.06 0.14 0.21 0.10 0.24 over the same windows (15 %
