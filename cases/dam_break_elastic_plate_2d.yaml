@@ -21,6 +21,12 @@
 #   (0.14 s to contact), 1.04 / 145 (30 ms after), 0.43 / 69 (after), against 0.262 / 43,
 #   0.797 / 121 and 0.406 / 64 without the force: the contact springs add divergence and
 #   pressure noise during the impact. Fluid mass exact.
+#   Floor penetration (snapshots of that run, 2026-12-15): a front particle sank into the floor
+#   from t ~ 0.03 s and travelled with the flow 1.16 dp below the floor surface (between the wall
+#   layers) until at least 0.18 s; 4-7 particles deeper than dp/4 from 0.04 s on. To 0.07 s:
+#   default -1.12 dp; walls.suction = none -0.30 dp (10 % of outputs below dp/4); without VEM and
+#   HPDC -0.65 dp; VEM without HPDC -2.31 dp (p down to -76 kPa). Why and what was tried:
+#   parsph.fluid.wcsph, "Contact with walls".
 #   The measurements below ran without the contact force.
 # The gate: its lift reaches 15 g, and Adami's (g - a_w) term then gave the gate particles above
 #   the water's top corner a negative pressure that pulled the corner into the gate, which carried

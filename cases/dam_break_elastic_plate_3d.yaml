@@ -58,8 +58,19 @@
 #              health check stopped it (exit 3, t = 0.2726 s): two fluid particles (a mirror pair in
 #              y) had gone through the floor's 4 wall layers at the plate's upstream root corner
 #              (x = 0.574 m, z = -0.049 m, 44 m/s); 6 fluid particles were more than dp/2 into the
-#              floor there, at the seam of the floor's wall particles and the clamped plate root
-#              (a thin plate here, so its pairs are culled: not yet examined). Not fixed.
+#              floor there, at the seam of the floor's wall particles and the clamped plate root.
+#              Diagnosis (2026-12-15, snapshots of that run and reruns to 0.235 s): the fluid did
+#              not get in at the root. From t ~ 0.12 s the run-out's bottom-row particles sank
+#              into the floor at ~0.2 m/s with small forces (surface particles of a thin sheet at
+#              p ~ 100-500 Pa: the Adami push barely carries gravity): deepest -0.49 dp at 0.13 s,
+#              -0.76 dp at 0.195 s, 20-40 particles deeper than dp/4 from 0.13 s on. They slid
+#              along inside the floor's top layer to the plate, where the impact pressed them down
+#              the seam: the plate's first free row had rotated 42 degrees against the clamped
+#              row (the equivalent plate is 40x softer in shear than the 4 mm one), leaving the
+#              seam open. The culling of the clamped particles (their normals tilt up to 29
+#              degrees with F) was checked: it removes the same fluid-wall pairs as reference
+#              normals would. Remedies measured (parsph.fluid.wcsph, "Contact with walls"): none
+#              is on yet; the failure is not fixed.
 #          The contact comes later on refinement (2D, dp = 0.002: 0.2420 s). Part of that is the
 #          equivalent plate: its upstream face is 0.036 m (dp = 0.02) and 0.021 m (dp = 0.0125)
 #          nearer the gate than the 4 mm plate's, ~12 and ~7 ms at the ~3 m/s front.

@@ -693,10 +693,12 @@ class Simulation:
     def plates(self) -> tuple:
         """The ``plates`` argument of the fluid and coupling kernels (fluid.wcsph.fluid_rates):
         the thin-plate arrays of the store, the walls' pressure clip and suction modes, and the
-        thin-plate contact radius (m) and stiffness (fsi.contact_radius, fsi.contact_stiffness)."""
+        thin-plate contact radius (m) and stiffness (fsi.contact_radius, fsi.contact_stiffness) and
+        those of walls (walls.contact_radius, walls.contact_stiffness)."""
         s, w, f = self.store, self.case.walls, self.case.fsi
         return (s.aw, s.tn, s.tm, s.tT, s.psd, s.vwsd, walls.CLIP_MODES[w.pressure_clip], walls.SUCTION[w.suction],
-                float(f.contact_radius * self.dp), float(f.contact_stiffness))
+                float(f.contact_radius * self.dp), float(f.contact_stiffness), float(w.contact_radius * self.dp),
+                float(w.contact_stiffness))
 
     def _clip_dt(self, dt: float) -> float:
         c = self.case

@@ -148,6 +148,14 @@ class Walls:
         "particles, which push but never pull on the fluid (tensile pressures, mostly the tensile instability, "
         "pulled fluid into thin plates at impacts), Adami's p_f + p_w at walls; none: max(p_f + p_w, 0) at walls "
         "too; allow: Adami's p_f + p_w everywhere")
+    contact_radius: float = param(0.75, min=0.0, max=1.0, max_exclusive=True, unit="dp",
+                                  help="range r_c of the fluid-wall contact force, in particle spacings; below the "
+                                  "lattice spacing, so fluid at rest on a wall never feels it (parsph.fluid.wcsph, "
+                                  "'Contact with walls')")
+    contact_stiffness: float = param(0.0, min=0.0, help="kappa of the fluid-wall contact force kappa c_f^2 / r_c "
+                                     "(1 - r/r_c)^2 on a fluid particle within r_c of a wall particle, the thin-plate "
+                                     "contact force (fsi.contact_stiffness) at walls; experimental, measured in "
+                                     "parsph.fluid.wcsph ('Contact with walls'). 0 (the default) switches it off")
     tanks: tuple[Tank, ...] = param((), help="tanks: wall layers around an inner box")
     boxes: tuple[WallBox, ...] = param((), help="boxes filled with wall particles")
     motions: tuple[WallMotion, ...] = param((), help="prescribed rigid motions of tanks or wall boxes")

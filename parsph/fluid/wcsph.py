@@ -68,6 +68,28 @@ omega = sqrt(2 kappa) c_f / r_c, is 0.24 / dt of the acoustic step (CFL 0.2, h =
 defaults: well inside the explicit integrator's stable range, and the force limit of the fluid
 step (stepping.timestep) sees its acceleration like any other.
 
+Contact with walls (``walls.contact_radius``, ``walls.contact_stiffness``; off by default): the
+same force between a fluid particle and a wall particle (tanks, wall boxes, moving gates; not
+thick structures, which would owe the structure its reaction), added to the Adami pair; a wall
+is prescribed, so nothing is given back. The problem it addresses: a dam-break front is a film of
+surface particles at p ~ 0, the wall pressure extrapolated from them is about rho g dz, and the
+wall push barely carries gravity (case 5, 2D, dp = 0.002: mean +9 to +17 m/s^2 on a front
+particle that ran 1.1 dp into the floor by 0.07 s). With r_c = 0.75 dp it acts only below the
+lattice spacing: on a 2D floor a particle between two wall particles feels it from 0.06 dp above
+the floor surface down, in a 3D square lattice's hollow from 0.25 dp below it; fluid resting one
+spacing above the wall's first row (a hydrostatic tank) never does. Measured (2026-12-15, case 5
+to 0.07 s in 2D at dp = 0.002 and to ~0.2 s in 3D at dp = 0.0125; deepest fluid particle below
+the floor surface): Adami walls (the default) 2D -1.12 dp, 3D -0.76 dp by 0.2 s; contact at
+kappa = 0.1 with Adami's suction -0.85 dp and -1.07 dp by 0.115 s (the contact and the suction
+rattle a particle in and out: +-30 kPa); contact with walls.suction = none +0.09 dp (never below
+the surface) and -0.21 dp to 0.217 s, but in 2D a clump of 5-9 particles at -60 to -100 kPa formed at the
+foot of the lifting gate at 0.005-0.01 s and shot along the floor at 4-9 m/s (max density error
+16 %; also with the contact limited to walls at rest), so it is not on in any case file yet.
+Without a gate (cases/dam_break_2d.yaml, a/dp = 40, to 0.3 s) the surge front is the same to
+0.5 % (both runs' report tables), the deepest particle +0.12 dp against -0.14 dp, but the largest
+speed of any particle 9.65 against 6.16 m/s and the largest density error 15 % against 5 %:
+the contact makes single particles more violent where the flow hits the walls.
+
 Suction at boundary pairs (``walls.suction``, default structures): the pressure term of a
 fluid-structure pair uses max(p_i + p_j, 0) in place of p_i + p_j, so structures push the fluid but
 never pull it. Tensile pressures at walls are mostly the WCSPH tensile instability (at a flow
@@ -98,7 +120,7 @@ import numba
 import numpy as np
 
 from parsph.backend import CPU_JIT, PARALLEL_JIT
-from parsph.particles.fields import FLUID, SOLID
+from parsph.particles.fields import FLUID, SOLID, WALL
 from parsph.sph import smoothing
 
 DIFFUSION = {"none": 0, "molteni": 1, "fourtakas": 2}
@@ -145,6 +167,16 @@ def build(jit, f_kernel):
         return ax, ay, az
 
     @jit
+    def contact(r2, contact_r, contact_k, c0):
+        """The contact force per unit mass and per unit length of r_ij (module docstring), 0 beyond
+        r_c: (kappa c_f^2 / r_c) (1 - r/r_c)^2 / r, times r_ij for the acceleration of i."""
+        rr = np.sqrt(r2)
+        if rr < contact_r and rr > 0.0:
+            q = 1.0 - rr / contact_r
+            return contact_k * c0 * c0 / contact_r * q * q / rr
+        return 0.0
+
+    @jit
     def thin_side(xi0, xi1, xi2, j, tm, tn, three):
         """1 if point x_i lies on the + side of thin-plate particle j's mid-surface, else 0."""
         dn = (xi0 - tm[j, 0]) * tn[j, 0] + (xi1 - tm[j, 1]) * tn[j, 1]
@@ -170,7 +202,7 @@ def build(jit, f_kernel):
         and ghost velocity of i's side, and its copies, and the contact force. Returns i's acceleration from them and their
         continuity term sum_c (u_ij . r_ic) F_ic V_c; the FSI coupling (parsph.fsi.coupling) gives
         j the opposite of the acceleration, from this same function."""
-        aw, tn, tm, tT, psd, vwsd, clip_mode, suction_mode, contact_r, contact_k = plates
+        aw, tn, tm, tT, psd, vwsd, clip_mode, suction_mode, contact_r, contact_k, _, _ = plates
         suction = pair_suction(suction_mode, True)  # thin plates are structures
         r2max = 4.0 * h * h
         sd = thin_side(xi0, xi1, xi2, j, tm, tn, three)
@@ -210,23 +242,22 @@ def build(jit, f_kernel):
             ay += t1
             az += t2
         if contact_k > 0.0:
-            # contact (module docstring): (kappa c_f^2 / r_c) (1 - r/r_c)^2 r_ij / r inside r_c
-            rr = np.sqrt(dx * dx + dy * dy + dz * dz)
-            if rr < contact_r and rr > 0.0:
-                q = 1.0 - rr / contact_r
-                kk = contact_k * c0 * c0 / contact_r * q * q / rr
-                ax += kk * dx
-                ay += kk * dy
-                az += kk * dz
+            kk = contact(dx * dx + dy * dy + dz * dz, contact_r, contact_k, c0)
+            ax += kk * dx
+            ay += kk * dy
+            az += kk * dz
         return ax, ay, az, dri
 
     @jit
     def fluid_rates_one(i, x, v, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
                         diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
-        # plates = (aw, tn, tm, tT, psd, vwsd, clip_mode, suction, contact_r, contact_k): one tuple, because a call with more
-        # than 30 arguments compiles to CALL_FUNCTION_EX, which Numba cannot inline
+        # plates = (aw, tn, tm, tT, psd, vwsd, clip_mode, suction, contact_r, contact_k, wall_contact_r,
+        # wall_contact_k): one tuple, because a call with more than 30 arguments compiles to
+        # CALL_FUNCTION_EX, which Numba cannot inline
         tT = plates[3]  # the plate thickness marks thin-plate particles (thin_boundary reads the rest)
         suction_mode = plates[7]
+        wall_r = plates[10]
+        wall_k = plates[11]
         # Vectors are carried as three scalars (z = 0 in 2D): LLVM keeps them in registers,
         # which it cannot do for a[i, d] (a may alias x or v). The dim test is loop invariant.
         three = x.shape[1] == 3
@@ -285,6 +316,11 @@ def build(jit, f_kernel):
                 t0, t1, t2 = boundary_pair(dx, dy, dz, r2, fij, w0, w1, w2, udr, rhoi, rhoj, pi, p[j], mj, h,
                                            c0, eta2, viscosity, nu, alpha_av, no_slip,
                                            pair_suction(suction_mode, ptype[j] == SOLID))
+                if wall_k > 0.0 and ptype[j] == WALL:
+                    kk = contact(r2, wall_r, wall_k, c0)  # walls: no reaction to give
+                    t0 += kk * dx
+                    t1 += kk * dy
+                    t2 += kk * dz
                 ax += t0
                 ay += t1
                 az += t2
@@ -323,20 +359,23 @@ _pair_suction, _boundary_pair, _thin_boundary, _fluid_rates_one = build(CPU_JIT,
 def fluid_rates(x, v, vw, rho, p, m, ptype, start, nbr, n, h, a_d, gvec, c0, rho0,
                 diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
     """a_i and drho_i/dt of every owned fluid particle (module docstring). ``plates``: the tuple
-    (aw, tn, tm, tT, psd, vwsd, clip_mode, suction) of the thin-plate data, the wall pressure
-    clip mode (boundary.walls.CLIP_MODES) and the suction mode of boundary pairs
-    (boundary.walls.SUCTION); ``no_thin_plates`` when there are no thin plates."""
+    (aw, tn, tm, tT, psd, vwsd, clip_mode, suction, contact_r, contact_k, wall_contact_r,
+    wall_contact_k) of the thin-plate data, the wall pressure clip mode (boundary.walls.CLIP_MODES),
+    the suction mode of boundary pairs (boundary.walls.SUCTION) and the contact forces of thin
+    plates and walls (Simulation.plates); ``no_thin_plates`` when there are no thin plates."""
     for i in numba.prange(n):
         if ptype[i] == FLUID:
             _fluid_rates_one(i, x, v, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
                              diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates)
 
 
-def no_thin_plates(n: int, dim: int, clip_mode: int = 1, suction: int = 2) -> tuple:
-    """(aw, tn, tm, tT, psd, vwsd, clip_mode, suction, contact_r, contact_k) for a particle set
-    without thin plates (no contact then):
+def no_thin_plates(n: int, dim: int, clip_mode: int = 1, suction: int = 2, wall_contact: tuple = (0.0, 0.0)) -> tuple:
+    """(aw, tn, tm, tT, psd, vwsd, clip_mode, suction, contact_r, contact_k, wall_contact_r,
+    wall_contact_k) for a particle set without thin plates (no plate contact then; wall contact:
+    (r_c in m, kappa), off by default):
     the ``plates`` argument of ``fluid_rates`` and ``fsi.coupling.structure_force`` for callers
     outside Simulation (the clip mode only acts on thin-plate copies, so it does not matter here;
     suction is the walls.suction mode, default structures as in a case)."""
     return (np.zeros((n, dim)), np.zeros((n, dim)), np.zeros((n, dim)), np.zeros(n), np.zeros((n, 2)),
-            np.zeros((n, 2, dim)), int(clip_mode), int(suction), 0.0, 0.0)
+            np.zeros((n, 2, dim)), int(clip_mode), int(suction), 0.0, 0.0, float(wall_contact[0]),
+            float(wall_contact[1]))

@@ -237,7 +237,8 @@ def kernel_checks(yaml_path, sets) -> dict:
     out["neighbour_list"] = 0.0 if same else float("inf")
     start, nbr = up(nl.start), up(nl.nbr)
 
-    zeros_plates = wcsph.no_thin_plates(s.n, dim) if hasattr(wcsph, "no_thin_plates") else None
+    # no thin plates; the wall contact force on, with r_c = 0.99 dp so that the jittered fluid's first row has it
+    zeros_plates = wcsph.no_thin_plates(s.n, dim, wall_contact=(0.99 * sim.dp, 0.1))
 
     def plates_cpu():
         p = zeros_plates

@@ -80,10 +80,10 @@ def test_pressure_gradient_patch_test_and_wall_extrapolation(tmp_path):
     np.testing.assert_allclose(s.p[w], 1000 * c2 * (np.exp(9.81 * 0.41 / c2) - 1), rtol=1e-3)
 
 
-def _push_of_a_wall(gap, suction="none", p0=1000.0, kind=WALL):
+def _push_of_a_wall(gap, suction="none", p0=1000.0, kind=WALL, contact=(0.0, 0.0)):
     """y-acceleration of one fluid particle ``gap`` (in dp) above the first row of a 3-row lattice
     of boundary particles of type ``kind`` (walls or a structure), everything at p = p0, no
-    gravity, no viscosity."""
+    gravity, no viscosity; ``contact``: the wall contact force's (r_c in dp, kappa)."""
     from parsph.boundary import walls
     from parsph.fluid import wcsph
     from parsph.sph import smoothing
@@ -106,7 +106,7 @@ def _push_of_a_wall(gap, suction="none", p0=1000.0, kind=WALL):
     m = np.full(n, rho0 * dp * dp)
     a = np.zeros((n, 2))
     drho = np.zeros(n)
-    plates = wcsph.no_thin_plates(n, 2, suction=walls.SUCTION[suction])
+    plates = wcsph.no_thin_plates(n, 2, suction=walls.SUCTION[suction], wall_contact=(contact[0] * dp, contact[1]))
     wcsph.fluid_rates(x, v, v, rho, p, m, ptype, start, nbr, n, h, smoothing.alpha(2, h), np.zeros(3), c0, rho0,
                       wcsph.DIFFUSION["none"], 0.1, wcsph.VISCOSITY["none"], 0.0, 0.0, True, a, drho,
                       np.zeros(n, np.int8), False, plates)
@@ -124,6 +124,21 @@ def test_boundary_never_pulls_without_suction():
         assert _push_of_a_wall(gap, "none", -1000.0) == 0.0
         push = _push_of_a_wall(gap, "none", 1000.0)
         assert push > 0.0 and push == _push_of_a_wall(gap, "allow", 1000.0)
+
+
+def test_wall_contact_force_acts_only_within_its_radius():
+    """walls.contact_radius / walls.contact_stiffness (fluid.wcsph, "Contact with walls"): a fluid
+    particle 1 dp above the wall's first row (the lattice spacing: fluid at rest) feels exactly the
+    Adami push; at 0.4 dp it gets kappa c_f^2 / r_c (1 - r/r_c)^2 more, away from the wall, also
+    under tension, where Adami's form pulls it in; structure lattices (kind SOLID, not thin) never
+    get it (they would owe the structure a reaction)."""
+    c0, rc, kappa = 20.0, 0.75, 0.1
+    for p0 in (1000.0, -1000.0):
+        assert _push_of_a_wall(1.0, "allow", p0, contact=(rc, kappa)) == _push_of_a_wall(1.0, "allow", p0)
+        extra = _push_of_a_wall(0.4, "allow", p0, contact=(rc, kappa)) - _push_of_a_wall(0.4, "allow", p0)
+        assert extra == pytest.approx(kappa * c0 ** 2 / (rc * 0.01) * (1 - 0.4 / rc) ** 2, rel=1e-9)
+        assert _push_of_a_wall(0.4, "allow", p0, SOLID, (rc, kappa)) == _push_of_a_wall(0.4, "allow", p0, SOLID)
+    assert _push_of_a_wall(0.4, "allow", -1000.0, contact=(rc, kappa)) > 0.0 > _push_of_a_wall(0.4, "allow", -1000.0)
 
 
 def test_by_default_structures_never_pull_and_walls_keep_adamis_form():
