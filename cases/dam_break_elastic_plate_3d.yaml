@@ -71,6 +71,14 @@
 #              degrees with F) was checked: it removes the same fluid-wall pairs as reference
 #              normals would. Remedies measured (parsph.fluid.wcsph, "Contact with walls"): none
 #              is on yet; the failure is not fixed.
+#              Correction: the "first contact" at 0.1942 s was these in-floor particles reaching the
+#              clamped root (at 0.190-0.195 s every fluid particle within 2h of the plate was below
+#              the floor surface; they ran 2.3 cm ahead of the front above the floor). With the
+#              floor kept clear (trials of 2026-12-15: wall contact + suction none, or the floor
+#              mirroring the fluid's normal velocity in the continuity sum) no fluid touched the
+#              plate by 0.217 s, and the front above the floor, 0.497 m at 0.2 s (mirror trial),
+#              is within 0.3 cm of the 2D front at dp = 0.002 (0.500 m) where this run's was at
+#              0.539 m.
 #          The contact comes later on refinement (2D, dp = 0.002: 0.2420 s). Part of that is the
 #          equivalent plate: its upstream face is 0.036 m (dp = 0.02) and 0.021 m (dp = 0.0125)
 #          nearer the gate than the 4 mm plate's, ~12 and ~7 ms at the ~3 m/s front.

@@ -89,6 +89,24 @@ Without a gate (cases/dam_break_2d.yaml, a/dp = 40, to 0.3 s) the surge front is
 0.5 % (both runs' report tables), the deepest particle +0.12 dp against -0.14 dp, but the largest
 speed of any particle 9.65 against 6.16 m/s and the largest density error 15 % against 5 %:
 the contact makes single particles more violent where the flow hits the walls.
+Why the density does not hold the film off the floor (2D front particle, 0.02-0.06 s): its
+continuity sum from the walls (+7 000 to +20 000 kg/m^3/s while it sinks at 0.05-0.1 m/s) is
+cancelled to 1 % by the sum from its 3-7 fluid neighbours, which it leaves at the same speed (the
+kernel-gradient sums over all neighbours nearly vanish, so a particle moving alone through the
+lattice is not compressed); p stays at 8-48 Pa. Also tried, not kept (same runs): the walls' ghost
+velocity vw in place of v_w in the continuity pairs (mirrored approach, as a ghost fluid would
+give): 2D -0.26 dp, but 3D -0.58 dp by 0.09 s with div_rms 1.37 against 0.20 1/s and pressure
+noise 1305 against 204 Pa (the mirrored tangential velocity); the psi of HPDC mirrored at walls
+(fluid.divergence; VALIDATION.md sets psi = 0 there): 3D -0.78 dp by 0.055 s against -0.14 dp.
+The lead (a trial, not in the code: it needs wall normals): the NORMAL component only, from the
+ghost velocity, at floor particles (u_ij . r_ij with v_j's vertical component replaced by vw_j's,
+the ghost-fluid form of an impermeable wall): 2D case 5 -0.28 dp by 0.07 s (7 % of outputs below
+dp/4, one particle), div_rms 0.218 against 0.208 1/s, p_noise 28 against 27 Pa, largest speed
+1.60 against 1.77 m/s; 3D -0.24 dp by 0.2 s (no output below dp/4), div_rms 0.305 against 0.235,
+p_noise 258 against 236 Pa; plain dam break (a/dp = 40) +0.04 dp, largest speed 5.71 against
+6.16 m/s, density error 3.8 against 5.3 %, front within 1.5 % of the default run, once the tank's
+corner particles were left out (with them a particle entered the floor-wall corner and left
+through the floor at 13 m/s).
 
 Suction at boundary pairs (``walls.suction``, default structures): the pressure term of a
 fluid-structure pair uses max(p_i + p_j, 0) in place of p_i + p_j, so structures push the fluid but
