@@ -107,9 +107,11 @@ p_noise 258 against 236 Pa; plain dam break (a/dp = 40) +0.04 dp, largest speed 
 6.16 m/s, density error 3.8 against 5.3 %, front within 1.5 % of the default run, once the tank's
 corner particles were left out (with them a particle entered the floor-wall corner and left
 through the floor at 13 m/s). The 3D trial continued through the impact (2 ranks): first contact
-0.2235 s, tip first peak +0.0747 m at 0.2711 s, past the default run's health-check stop at
-0.2726 s; the impact still pressed fluid into the seam at the plate root's upstream corner
-(-0.67 dp at 0.26 s), which the mirror does not cover (the clamped root is structure).
+0.2235 s, tip first peak +0.0747 m at 0.2711 s, to 0.3 s past the default run's health-check
+stop at 0.2726 s; the impact still pressed fluid into the seam at the plate root's upstream
+corner (-0.67 dp at 0.26 s), which the mirror does not cover (the clamped root is structure),
+and from 0.29 s a particle left through a floor/side-wall edge at 22-25 m/s (the trial mirrored
+edge particles too, as in the plain dam break before they were left out).
 
 Suction at boundary pairs (``walls.suction``, default structures): the pressure term of a
 fluid-structure pair uses max(p_i + p_j, 0) in place of p_i + p_j, so structures push the fluid but
