@@ -79,8 +79,8 @@
 #              plate by 0.217 s, and the front above the floor, 0.497 m at 0.2 s (mirror trial),
 #              is within 0.3 cm of the 2D front at dp = 0.002 (0.500 m) where this run's was at
 #              0.539 m.
-#          The contact comes later on refinement (2D, dp = 0.002: 0.2420 s). Part of that is the
-#          equivalent plate: its upstream face is 0.036 m (dp = 0.02) and 0.021 m (dp = 0.0125)
+#          The contact comes later on refinement (2D, dp = 0.002: 0.2420 s); at dp = 0.0125 mostly
+#          because of the in-floor artefact above. Part of it is the equivalent plate: its upstream face is 0.036 m (dp = 0.02) and 0.021 m (dp = 0.0125)
 #          nearer the gate than the 4 mm plate's, ~12 and ~7 ms at the ~3 m/s front.
 #   full   the original study's resolution, dp = 0.001 (4 particles across the 4 mm plate;
 #          16 M water, ~22 M particles in all; GPU or CPU cluster nodes):

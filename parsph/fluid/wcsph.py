@@ -82,9 +82,10 @@ to 0.07 s in 2D at dp = 0.002 and to ~0.2 s in 3D at dp = 0.0125; deepest fluid 
 the floor surface): Adami walls (the default) 2D -1.12 dp, 3D -0.76 dp by 0.2 s; contact at
 kappa = 0.1 with Adami's suction -0.85 dp and -1.07 dp by 0.115 s (the contact and the suction
 rattle a particle in and out: +-30 kPa); contact with walls.suction = none +0.09 dp (never below
-the surface) and -0.21 dp to 0.217 s, but in 2D a clump of 5-9 particles at -60 to -100 kPa formed at the
-foot of the lifting gate at 0.005-0.01 s and shot along the floor at 4-9 m/s (max density error
-16 %; also with the contact limited to walls at rest), so it is not on in any case file yet.
+the surface) and -0.21 dp to 0.217 s, but in 2D a clump of 5-9 particles at -60 to -100 kPa
+formed at the foot of the lifting gate at 0.005-0.01 s and shot along the floor at 4-9 m/s (max
+density error 16 %; also with the contact limited to walls at rest), so it is not on in any case
+file yet.
 Without a gate (cases/dam_break_2d.yaml, a/dp = 40, to 0.3 s) the surge front is the same to
 0.5 % (both runs' report tables), the deepest particle +0.12 dp against -0.14 dp, but the largest
 speed of any particle 9.65 against 6.16 m/s and the largest density error 15 % against 5 %:
