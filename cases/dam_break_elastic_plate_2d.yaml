@@ -26,7 +26,12 @@
 #   layers) until at least 0.18 s; 4-7 particles deeper than dp/4 from 0.04 s on. To 0.07 s:
 #   default -1.12 dp; walls.suction = none -0.30 dp (10 % of outputs below dp/4); without VEM and
 #   HPDC -0.65 dp; VEM without HPDC -2.31 dp (p down to -76 kPa). Why and what was tried:
-#   parsph.fluid.wcsph, "Contact with walls".
+#   parsph.fluid.wcsph, "Contact with walls". Since 2026-12-15 the floor mirrors the fluid's
+#   normal velocity in the continuity sum (walls.continuity: floors, parsph.boundary.walls): to
+#   0.07 s -0.42 dp (one particle; 3 of 29 outputs below dp/4, against 14 with walls.continuity =
+#   wall), div_rms 0.221 against 0.208 1/s, p_noise 26.8 against 26.6 Pa (means over 0.01-0.07 s),
+#   fastest particle 2.02 against 1.77 m/s (the jet under the lifting gate at 0.0125 s; Torricelli
+#   sqrt(2 g H) = 2.8 m/s). The full run to 0.3 s has not been repeated with it.
 #   The measurements below ran without the contact force.
 # The gate: its lift reaches 15 g, and Adami's (g - a_w) term then gave the gate particles above
 #   the water's top corner a negative pressure that pulled the corner into the gate, which carried

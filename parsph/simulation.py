@@ -237,6 +237,9 @@ class Simulation:
         self.thin_axes = thin.axes_array(self.thin, len(case.structures))
         if self.thin:
             data["tT"], data["td0"] = thin.reference_fields(data["ptype"], data["body"], data["X"], self.thin)
+        # impermeable tank faces (walls.continuity; boundary.walls): the faces' normals, derived from X
+        data["wn"] = self._tank_normals(case, data)
+        self.wall_normals = bool(np.any(data["wn"] != 0.0))
         mine = self.slabs.owner(data["xb"][:, axis]) == self.comm.rank
         self.store = ParticleStore.from_fields(self.dim, {k: v[mine] for k, v in data.items()})
         del data
@@ -309,6 +312,24 @@ class Simulation:
             removed = m.until is not None and self.t > m.until
             out.append([motion, first, first + count, removed])
         return out
+
+    def _tank_normals(self, case, data) -> np.ndarray:
+        """wn of every particle (boundary.walls.tank_normals): the inward normal of the face behind which
+        a fixed tank's wall particle stands, from its rest position X; 0 elsewhere, everywhere with
+        walls.continuity: wall, and without fluid. Moving tanks keep 0: their faces turn with them."""
+        wn = np.zeros((len(data["gid"]), self.dim))
+        if not self.has_fluid or case.walls.continuity == "wall":
+            return wn
+        moving = {m.group for m in case.walls.motions}
+        for t in case.walls.tanks:
+            if t.name in moving:
+                continue
+            for name, kind, first, count in self.blocks:
+                if kind == "wall" and name == t.name:
+                    rows = (data["gid"] >= first) & (data["gid"] < first + count) & (data["ptype"] == WALL)
+                    wn[rows] = walls.tank_normals(data["X"][rows], t.lo, t.hi, self.dp, case.tank_layers(t),
+                                                  t.open_top, case.up_axis, case.walls.continuity == "floors")
+        return wn
 
     def _build_mounted(self, case, data) -> list:
         """[(index into self.motions, gids)] of the clamped particles that a moving wall group
@@ -600,6 +621,12 @@ class Simulation:
         self.halo.refresh(s, ("p", "rho", "vw"), WALL)  # ghost walls get their owner's extrapolation
         if self.bodies:
             self.halo.refresh(s, ("p", "rho", "vw", "psd", "vwsd") if self.thin else ("p", "rho", "vw"), SOLID)
+        # the continuity velocity (walls.continuity): v with the ghost velocity's normal part at
+        # tank faces, for the continuity sum and the velocity divergence alike (rows with ghosts)
+        vc = v
+        if self.wall_normals:
+            walls.continuity_velocity(v, s.vw, s.wn, s.n, s.vc)
+            vc = s.vc
         visc = wcsph.VISCOSITY[c.fluid.viscosity]
         fl = c.fluid
         plates = self.plates()
@@ -608,13 +635,13 @@ class Simulation:
             divergence.inner_set(s.x, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d, self.dim, s.inner,
                                  threshold=fl.surface_threshold, surface=s.surface,
                                  exchange=lambda _: self.halo.refresh(s, ("surface",), FLUID),
-                                 v=v, out_div=self._div)
+                                 v=vc, out_div=self._div)
             if self.bodies:  # the coupling kernel reads the flags of fluid neighbours, ghosts included
                 self.halo.refresh(s, ("inner",), FLUID)
         elif fl.hpdc:
-            divergence.velocity_divergence(s.x, v, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d,
+            divergence.velocity_divergence(s.x, vc, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d,
                                            self._div)
-        wcsph.fluid_rates(s.x, v, s.vw, s.rho, s.p, s.mf, s.ptype, start, nbr, n, self.h, self.a_d,
+        wcsph.fluid_rates(s.x, v, vc, s.vw, s.rho, s.p, s.mf, s.ptype, start, nbr, n, self.h, self.a_d,
                           self.gvec, self.c0, self.rho0, wcsph.DIFFUSION[fl.diffusion], fl.delta,
                           visc, fl.nu, fl.alpha, no_slip, s.a, s.drho, s.inner, fl.vem, plates)
         fluid = self._fluid_rows

@@ -4,8 +4,9 @@ For a wall particle w with fluid neighbours f (Shepard sums over the kernel supp
 
     p_w = ( sum_f p_f W_wf + (g - a_w) . sum_f rho_f r_wf W_wf ) / sum_f W_wf,   r_wf = x_w - x_f
     rho_w = rho_0 + p_w / c_f^2                               (inverse of the linear EOS)
-    no-slip:   vw_w = 2 v_w - sum_f v_f W_wf / sum_f W_wf     (ghost velocity for viscous terms)
-    free-slip: vw_w = v_w                                     (the fluid's viscous term skips walls)
+    vw_w = 2 v_w - sum_f v_f W_wf / sum_f W_wf                (ghost velocity; v_w without fluid)
+    no-slip: the viscous term uses vw_w; free-slip: it skips walls (vw_w is then only read by the
+    continuity velocity below)
 
 Thin plates (parsph.fsi.thin): a structure particle of a thin plate sees fluid on both faces
 through the plate, so the same sums are also made per side, over the fluid particles f with
@@ -24,6 +25,37 @@ values above a free surface are the consistent hydrostatic extrapolation (clippi
 mode "all", lets a hydrostatic tank's surface corners drift: max |v| 3.6 mm/s against 2.7 mm/s
 at H/dp = 20), so the default leaves them. TrixiParticles clips every dummy-particle pressure for
 the same "sticking" artefact.
+
+Impermeable tank faces (``walls.continuity``: ``floors``, the default, ``faces`` or ``wall``): in
+the fluid's continuity sum (fluid.wcsph) and the velocity divergence of VEM and HPDC
+(fluid.divergence), a wall particle w standing behind exactly one face of a fixed tank (with
+``floors`` only the faces across the up axis: the floor, and the top of a closed tank) enters with
+its continuity velocity
+    vc_w = v_w + ((vw_w - v_w) . n_w) n_w,    i.e.  vc_w . n_w = 2 v_w . n_w - <v_f> . n_w,
+its tangential part the wall's own (``continuity_velocity``; n_w the face's inward unit normal,
+``tank_normals``, the field ``wn``). That is the normal velocity of a ghost fluid mirrored at the
+face, the kinematic condition of an impermeable wall: fluid approaching the face at u_n is
+compressed as if its mirror image came at it with -u_n, twice the rate of Adami's form (v_w in
+continuity), which sees only the fluid side approach. Why: a dam-break front is a film of surface
+particles at p ~ 0; its continuity sum from the wall is cancelled to ~1 % by that from the few
+fluid neighbours it leaves at the same speed (a particle moving through a lattice alone is barely
+compressed), its pressure stays at 8-48 Pa and the Adami push, about rho g dz, barely carries
+gravity: with v_w in continuity such particles sank up to 1.1 dp (2D) and 0.76 dp (3D) into the
+floor of case 5 and slid along inside it (fluid.wcsph, "Contact with walls", has the trials). The
+tangential part is not mirrored (that trial raised the 3D velocity divergence 7x and the pressure
+noise 6x), and edge and corner particles, behind two or three faces, keep v_w: mirroring either
+face there let a particle into the corner and out through the floor (2D, a/dp = 40, 13 m/s).
+Wall boxes (gates, obstacles), the clamp walls of structures and moving tanks (whose faces turn;
+not implemented) carry no normal, so they keep Adami's form; ``wall`` restores it everywhere.
+The Adami pressure, the momentum terms and the artificial viscosity keep v_w and vw_w as before.
+Why floors only by default (measured 2026-12-15): with every face mirrored (``faces``) the 2D
+hydrostatic tank's CI tier (H/dp = 20, 2 s) ended with the first column beside each side wall
+sliding down at 3.8 mm/s (max |v| 3.79 against 2.68 mm/s with ``wall``; the case's bar 3.13),
+with floors only 2.73 mm/s; in the plain dam break (cases/dam_break_2d.yaml, a/dp = 40, to 0.3 s)
+the right-wall impact reached a 9.8 % density error with ``faces`` against 5.3 % with ``wall``.
+The mechanism of the side-wall drift is not understood. ``faces`` kept the 3D dam break's fluid
+closer inside the side walls (dp = 0.0125, to 0.2 s: deepest -0.41 dp beyond a side face, 2
+particles beyond dp/4, against -0.97 dp and 40 with ``wall``).
 
 A wall particle without fluid neighbours keeps p = 0, rho = rho_0. The wall's own velocity
 ``v_w`` enters the continuity equation of the fluid (moving walls, Adami eq. 22-23); ``a_w`` is
@@ -149,12 +181,13 @@ def build(jit, w_kernel):
             pw = max((sp_0 + sp_1 + srg_0 + srg_1) / sw, p_min)
             p[i] = pw
             rho[i] = rho0 + pw / c2
-            if no_slip:
-                vw[i, 0] = 2.0 * v[i, 0] - (su0_0 + su0_1) / sw
-                vw[i, 1] = 2.0 * v[i, 1] - (su1_0 + su1_1) / sw
-                if three:
-                    vw[i, 2] = 2.0 * v[i, 2] - (su2_0 + su2_1) / sw
-                return
+            # the ghost velocity in both slip modes: with free slip the viscous term skips walls,
+            # but its normal part still enters continuity at tank faces (continuity_velocity_one)
+            vw[i, 0] = 2.0 * v[i, 0] - (su0_0 + su0_1) / sw
+            vw[i, 1] = 2.0 * v[i, 1] - (su1_0 + su1_1) / sw
+            if three:
+                vw[i, 2] = 2.0 * v[i, 2] - (su2_0 + su2_1) / sw
+            return
         else:
             p[i] = 0.0
             rho[i] = rho0
@@ -164,7 +197,68 @@ def build(jit, w_kernel):
     return extrapolate_one
 
 
+def build_continuity(jit):
+    @jit
+    def continuity_velocity_one(i, v, vw, wn, out):
+        """out_i = v_i + ((vw_i - v_i) . n_i) n_i: particle i's velocity in the fluid's continuity
+        sum, with its normal component from the ghost velocity where it has a face normal n_i (wn,
+        0 elsewhere: out_i = v_i bit for bit)."""
+        three = v.shape[1] == 3
+        n0 = wn[i, 0]
+        n1 = wn[i, 1]
+        n2 = wn[i, 2] if three else 0.0
+        v0 = v[i, 0]
+        v1 = v[i, 1]
+        v2 = v[i, 2] if three else 0.0
+        if n0 != 0.0 or n1 != 0.0 or n2 != 0.0:
+            dn = (vw[i, 0] - v0) * n0 + (vw[i, 1] - v1) * n1
+            if three:
+                dn += (vw[i, 2] - v2) * n2
+            v0 += dn * n0
+            v1 += dn * n1
+            v2 += dn * n2
+        out[i, 0] = v0
+        out[i, 1] = v1
+        if three:
+            out[i, 2] = v2
+
+    return continuity_velocity_one
+
+
 _extrapolate_one = build(CPU_JIT, smoothing.w)
+_continuity_velocity_one = build_continuity(CPU_JIT)
+
+
+@PARALLEL_JIT
+def continuity_velocity(v, vw, wn, n, out):
+    """out = the continuity velocity of rows 0..n-1, owned and ghosts (module docstring,
+    "Impermeable tank faces"): v, with the ghost velocity's normal part at tank-face particles."""
+    for i in numba.prange(n):
+        _continuity_velocity_one(i, v, vw, wn, out)
+
+
+def tank_normals(x: np.ndarray, lo, hi, dp: float, layers: int, open_top: bool, up_axis: int,
+                 floors_only: bool = False) -> np.ndarray:
+    """Inward unit normal of the face of tank [lo, hi] (its inner box, snapped as generate.tank_boxes)
+    that each of the points x (the tank's wall particles at rest) lies behind: +-e_d where x is
+    outside the inner box along exactly one axis d, 0 at edges and corners (outside along two or
+    more axes; a particle there has no single face, and mirroring along either let fluid through
+    the corner in a trial, module docstring) and inside it. ``floors_only``: only the faces across
+    the up axis (floor, closed top) get theirs (walls.continuity: floors)."""
+    from parsph.particles import generate
+
+    lo_in, hi_in, _, _ = generate.tank_boxes(lo, hi, dp, layers, open_top, up_axis)
+    below = x < lo_in
+    above = x > hi_in
+    out = below | above
+    one = out.sum(axis=1) == 1
+    wn = np.zeros_like(x, dtype=np.float64)
+    wn[one & below.any(axis=1)] = below[one & below.any(axis=1)].astype(np.float64)
+    wn[one & above.any(axis=1)] = -above[one & above.any(axis=1)].astype(np.float64)
+    if floors_only:
+        side = np.arange(x.shape[1]) != up_axis
+        wn[:, side] = 0.0
+    return wn
 
 
 @PARALLEL_JIT

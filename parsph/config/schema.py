@@ -156,6 +156,14 @@ class Walls:
                                      "(1 - r/r_c)^2 on a fluid particle within r_c of a wall particle, the thin-plate "
                                      "contact force (fsi.contact_stiffness) at walls; experimental, measured in "
                                      "parsph.fluid.wcsph ('Contact with walls'). 0 (the default) switches it off")
+    continuity: Literal["floors", "faces", "wall"] = param(
+        "floors", help="velocity of a tank's wall particles in the fluid's continuity sum (and the velocity "
+        "divergence of VEM and HPDC): floors: at particles behind the floor (or a closed top) of a fixed tank, the "
+        "wall's velocity with its normal component mirrored, 2 v_w.n - <v_f>.n from the Adami ghost velocity, so "
+        "fluid approaching the floor is compressed as by a mirrored ghost fluid and a low-pressure film (a dam-break "
+        "front) is kept out of it; faces: the same at every face (side walls too); wall: the wall's own velocity "
+        "everywhere (Adami 2012). Edges, corners, wall boxes, clamp walls and moving tanks always use the wall's "
+        "velocity. parsph.boundary.walls, 'Impermeable tank faces', has the measurements")
     tanks: tuple[Tank, ...] = param((), help="tanks: wall layers around an inner box")
     boxes: tuple[WallBox, ...] = param((), help="boxes filled with wall particles")
     motions: tuple[WallMotion, ...] = param((), help="prescribed rigid motions of tanks or wall boxes")

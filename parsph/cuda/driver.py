@@ -114,6 +114,7 @@ FSI_FIELDS = ("afsi", "vbar")
 DIV_FIELDS = ("divu", "psi", "psi0", "dpsi", "pvem", "surface")
 MOTION_FIELDS = ("X",)  # the moving walls' reference positions
 THIN_FIELDS = ("tT", "td0", "tn", "tm", "psd", "vwsd")  # thin plates (parsph.fsi.thin)
+FACE_FIELDS = ("wn", "vc")  # impermeable tank faces (boundary.walls, walls.continuity)
 
 
 @K.KERNEL_JIT
@@ -376,6 +377,8 @@ class DeviceStepper:
             names += MOTION_FIELDS
         if sim.thin:
             names += THIN_FIELDS
+        if sim.wall_normals:
+            names += FACE_FIELDS
         return names
 
     def upload(self) -> None:
@@ -592,12 +595,16 @@ class DeviceStepper:
         self._refresh(("p", "rho", "vw"), WALL)
         if sim.bodies:
             self._refresh(("p", "rho", "vw", "psd", "vwsd") if sim.thin else ("p", "rho", "vw"), SOLID)
+        vc = v  # the continuity velocity, as Simulation.fluid_rates
+        if sim.wall_normals:
+            K.launch(K.k_continuity_velocity, n_all, v, d["vw"], d["wn"], n_all, d["vc"])
+            vc = d["vc"]
         # the device's thin-plate arrays, then the integer modes exactly as the CPU path builds them
         plates = (d["aw"], tn, tm, tT, psd, vwsd) + sim.plates()[6:]
         visc = wcsph.VISCOSITY[fl.viscosity]
         mf = d["mf"]
         if fl.vem or fl.hpdc:
-            K.launch(K.k_velocity_divergence, n, d["x"], v, d["rho"], mf, d["ptype"], start, nbr, n, h, a_d, self.div)
+            K.launch(K.k_velocity_divergence, n, d["x"], vc, d["rho"], mf, d["ptype"], start, nbr, n, h, a_d, self.div)
         if fl.vem:
             thr = fl.surface_threshold if fl.surface_threshold is not None else divergence.DIV_R_THRESHOLD[self.dim]
             K.launch(K.k_free_surface, n, d["x"], d["rho"], mf, d["ptype"], start, nbr, n, h, a_d, float(thr),
@@ -606,7 +613,7 @@ class DeviceStepper:
             K.launch(K.k_inner_from_surface, n, d["x"], d["ptype"], d["surface"], start, nbr, n, h, d["inner"])
             if sim.bodies:
                 self._refresh(("inner",), FLUID)
-        K.launch(K.k_fluid_rates, n, d["x"], v, d["vw"], d["rho"], d["p"], mf, d["ptype"], start, nbr, n, h, a_d,
+        K.launch(K.k_fluid_rates, n, d["x"], v, vc, d["vw"], d["rho"], d["p"], mf, d["ptype"], start, nbr, n, h, a_d,
                  self.gvec, sim.c0, sim.rho0, wcsph.DIFFUSION[fl.diffusion], fl.delta, visc, fl.nu, fl.alpha,
                  no_slip, d["a"], d["drho"], d["inner"], bool(fl.vem), plates)
         pvem = d["pvem"] if (fl.vem or fl.hpdc) else self.dummy_f

@@ -11,6 +11,7 @@ Device bodies (source module -> device functions):
   sph.smoothing      w, f
   fluid.eos          pressure, density
   boundary.walls     extrapolate_one                      (Adami wall/structure extrapolation)
+                     continuity_velocity_one              (tank faces' continuity velocity)
   boundary.motion    rigid_one                            (prescribed wall motion, from Motion.frame)
   fluid.wcsph        boundary_pair, thin_boundary, fluid_rates_one
   fluid.divergence   velocity/position divergence, inner_from_surface, VEM, HPDC
@@ -153,6 +154,7 @@ KERNEL_JIT = cuda.jit(fastmath=False)
 w, f = smoothing.build(DEVICE_JIT)
 pressure, density = eos.build(DEVICE_JIT)
 extrapolate_one = walls.build(DEVICE_JIT, w)
+continuity_velocity_one = walls.build_continuity(DEVICE_JIT)
 rigid_one = motion.build(DEVICE_JIT)
 pair_suction, boundary_pair, thin_boundary, fluid_rates_one = wcsph.build(DEVICE_JIT, f)
 div_bodies = divergence.build(DEVICE_JIT, w, f)
@@ -222,12 +224,20 @@ def k_walls(x, v, rho, p, vw, a_wall, ptype, start, nbr, n, h, a_d, gvec, c2, rh
 
 
 @KERNEL_JIT
-def k_fluid_rates(x, v, vw, rho, p, m, ptype, start, nbr, n, h, a_d, gvec, c0, rho0,
+def k_continuity_velocity(v, vw, wn, n, out):
+    """as boundary.walls.continuity_velocity (every row, owned and ghosts)"""
+    i = cuda.grid(1)
+    if i < n:
+        continuity_velocity_one(i, v, vw, wn, out)
+
+
+@KERNEL_JIT
+def k_fluid_rates(x, v, vc, vw, rho, p, m, ptype, start, nbr, n, h, a_d, gvec, c0, rho0,
                   diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
     """as fluid.wcsph.fluid_rates (``plates``: the tuple (aw, tn, tm, tT, psd, vwsd) of device arrays and the clip mode)"""
     i = cuda.grid(1)
     if i < n and ptype[i] == FLUID:
-        fluid_rates_one(i, x, v, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
+        fluid_rates_one(i, x, v, vc, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
                         diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates)
 
 

@@ -7,6 +7,9 @@ Continuity with density diffusion (delta-SPH; Molteni & Colagrossi 2009, Fourtak
     (= -rho_i (div u)_i. VALIDATION.md and the talk print a minus sign with u_ij = u_i - u_j: that
     matches grad_j W_ij = -grad_i W_ij; with grad_i the sign is +, which compresses approaching
     particles; the physics test of the continuity rate checks this.)
+    For a boundary neighbour j, u_ij = v_i - vc_j with vc_j its continuity velocity (v_j; at a
+    fixed tank's face the normal part of the ghost velocity: parsph.boundary.walls, "Impermeable
+    tank faces", walls.continuity); fluid.divergence sums the same products.
     D_i = 2 delta h c_f sum_{j fluid} psi_ij (r_ji . grad_i W_ij)/|r_ij|^2 V_j
         = -2 delta h c_f sum_{j fluid} psi_ij F_ij V_j
     Molteni-Colagrossi: psi_ij = rho_j - rho_i
@@ -99,8 +102,9 @@ velocity vw in place of v_w in the continuity pairs (mirrored approach, as a gho
 give): 2D -0.26 dp, but 3D -0.58 dp by 0.09 s with div_rms 1.37 against 0.20 1/s and pressure
 noise 1305 against 204 Pa (the mirrored tangential velocity); the psi of HPDC mirrored at walls
 (fluid.divergence; VALIDATION.md sets psi = 0 there): 3D -0.78 dp by 0.055 s against -0.14 dp.
-The lead (a trial, not in the code: it needs wall normals): the NORMAL component only, from the
-ghost velocity, at floor particles (u_ij . r_ij with v_j's vertical component replaced by vw_j's,
+The lead, since implemented as walls.continuity: floors (the default; parsph.boundary.walls,
+"Impermeable tank faces", with the measurements of the implementation), was this trial: the NORMAL
+component only, from the ghost velocity, at floor particles (u_ij . r_ij with v_j's vertical component replaced by vw_j's,
 the ghost-fluid form of an impermeable wall): 2D case 5 -0.28 dp by 0.07 s (7 % of outputs below
 dp/4, one particle), div_rms 0.218 against 0.208 1/s, p_noise 28 against 27 Pa, largest speed
 1.60 against 1.77 m/s; 3D -0.24 dp by 0.2 s (no output below dp/4), div_rms 0.305 against 0.235,
@@ -273,7 +277,7 @@ def build(jit, f_kernel):
         return ax, ay, az, dri
 
     @jit
-    def fluid_rates_one(i, x, v, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
+    def fluid_rates_one(i, x, v, vc, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
                         diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
         # plates = (aw, tn, tm, tT, psd, vwsd, clip_mode, suction, contact_r, contact_k, wall_contact_r,
         # wall_contact_k): one tuple, because a call with more than 30 arguments compiles to
@@ -331,8 +335,16 @@ def build(jit, f_kernel):
                 az += t2
                 dri += dt
                 continue
-            dri += udr * fij * vj
-            if not jfluid:
+            if jfluid:
+                dri += udr * fij * vj
+            else:
+                # continuity with the boundary's continuity velocity vc_j (v_j, or at a tank face
+                # its normal part from the ghost velocity: boundary.walls), in the products and
+                # order of fluid.divergence; the artificial viscosity keeps the wall's own v_j
+                uc0 = vi0 - vc[j, 0]
+                uc1 = vi1 - vc[j, 1]
+                uc2 = (vi2 - vc[j, 2]) if three else 0.0
+                dri += (uc0 * dx + uc1 * dy + uc2 * dz) * fij * vj
                 # walls and structures: the wall's ghost velocity (Adami no-slip) replaces v_j
                 w0 = vi0 - vw[j, 0]
                 w1 = vi1 - vw[j, 1]
@@ -380,16 +392,18 @@ _pair_suction, _boundary_pair, _thin_boundary, _fluid_rates_one = build(CPU_JIT,
 
 
 @PARALLEL_JIT
-def fluid_rates(x, v, vw, rho, p, m, ptype, start, nbr, n, h, a_d, gvec, c0, rho0,
+def fluid_rates(x, v, vc, vw, rho, p, m, ptype, start, nbr, n, h, a_d, gvec, c0, rho0,
                 diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
-    """a_i and drho_i/dt of every owned fluid particle (module docstring). ``plates``: the tuple
+    """a_i and drho_i/dt of every owned fluid particle (module docstring). ``vc``: the velocity of
+    boundary particles in the continuity sum (boundary.walls.continuity_velocity; ``v`` itself
+    where no tank face mirrors its normal velocity). ``plates``: the tuple
     (aw, tn, tm, tT, psd, vwsd, clip_mode, suction, contact_r, contact_k, wall_contact_r,
     wall_contact_k) of the thin-plate data, the wall pressure clip mode (boundary.walls.CLIP_MODES),
     the suction mode of boundary pairs (boundary.walls.SUCTION) and the contact forces of thin
     plates and walls (Simulation.plates); ``no_thin_plates`` when there are no thin plates."""
     for i in numba.prange(n):
         if ptype[i] == FLUID:
-            _fluid_rates_one(i, x, v, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
+            _fluid_rates_one(i, x, v, vc, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
                              diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates)
 
 

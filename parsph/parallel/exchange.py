@@ -18,7 +18,7 @@ import numpy as np
 
 from parsph.particles.fields import FIELDS
 
-GHOST_FIELDS = ("gid", "ptype", "x", "xb", "v", "vw", "rho", "p", "m", "mf", "vbar", "X", "V0", "body", "fixed", "tT")
+GHOST_FIELDS = ("gid", "ptype", "x", "xb", "v", "vw", "rho", "p", "m", "mf", "vbar", "X", "V0", "body", "fixed", "tT", "wn")
 
 
 def _cols(store, name) -> int:

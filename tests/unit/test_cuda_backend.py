@@ -270,12 +270,21 @@ def kernel_checks(yaml_path, sets) -> dict:
                        _rel(vw_d.copy_to_host(), vw_c))
     s.rho[:], s.p[:], s.vw[:] = rho_c, pw_c, vw_c
 
-    X, V, R, P, MF, PT = (up(s.x), up(s.v), up(s.rho), up(s.p), up(s.mf), up(s.ptype))
+    # the continuity velocity at tank floors (walls.continuity: floors, the default)
+    assert sim.wall_normals and np.any(s.wn[: s.n] != 0.0)
+    vc_c = np.zeros_like(s.v)
+    walls.continuity_velocity(s.v, s.vw, s.wn, s.n, vc_c)
+    vc_d = up(np.zeros_like(s.v))
+    K.launch(K.k_continuity_velocity, s.n, up(s.v), up(s.vw), up(s.wn), s.n, vc_d)
+    out["continuity_velocity"] = _rel(vc_d.copy_to_host(), vc_c)
+    assert not np.array_equal(vc_c, s.v)  # the mirror acts on this state
+
+    X, V, VC, R, P, MF, PT = (up(s.x), up(s.v), up(vc_c), up(s.rho), up(s.p), up(s.mf), up(s.ptype))
     # divergence, inner set
     div_c = np.zeros(s.n)
-    divergence.velocity_divergence(s.x, s.v, s.rho, s.mf, s.ptype, nl.start, nl.nbr, n, h, a_d, div_c)
+    divergence.velocity_divergence(s.x, vc_c, s.rho, s.mf, s.ptype, nl.start, nl.nbr, n, h, a_d, div_c)
     div_d = up(np.zeros(s.n))
-    K.launch(K.k_velocity_divergence, n, X, V, R, MF, PT, start, nbr, n, h, a_d, div_d)
+    K.launch(K.k_velocity_divergence, n, X, VC, R, MF, PT, start, nbr, n, h, a_d, div_d)
     out["velocity_divergence"] = _rel(div_d.copy_to_host(), div_c)
     inner_c = np.zeros(s.n, np.int8)
     surf_c = divergence.inner_set(s.x, s.rho, s.mf, s.ptype, nl.start, nl.nbr, n, h, a_d, dim, inner_c)
@@ -289,11 +298,11 @@ def kernel_checks(yaml_path, sets) -> dict:
 
     # fluid rates with the VEM pressure switch
     a_c, dr_c = np.zeros((s.n, dim)), np.zeros(s.n)
-    wcsph.fluid_rates(s.x, s.v, s.vw, s.rho, s.p, s.mf, s.ptype, nl.start, nl.nbr, n, h, a_d, gvec, c0, rho0,
+    wcsph.fluid_rates(s.x, s.v, vc_c, s.vw, s.rho, s.p, s.mf, s.ptype, nl.start, nl.nbr, n, h, a_d, gvec, c0, rho0,
                       wcsph.DIFFUSION[fl.diffusion], fl.delta, visc, fl.nu, fl.alpha, no_slip, a_c, dr_c, s.inner,
                       True, plates_cpu())
     a_d_, dr_d = up(np.zeros((s.n, dim))), up(np.zeros(s.n))
-    K.launch(K.k_fluid_rates, n, X, V, up(s.vw), R, P, MF, PT, start, nbr, n, h, a_d, up(gvec), c0, rho0,
+    K.launch(K.k_fluid_rates, n, X, V, VC, up(s.vw), R, P, MF, PT, start, nbr, n, h, a_d, up(gvec), c0, rho0,
              wcsph.DIFFUSION[fl.diffusion], fl.delta, visc, fl.nu, fl.alpha, no_slip, a_d_, dr_d, up(s.inner), True,
              plates_dev(aw_d))
     out["fluid_rates"] = max(_rel(a_d_.copy_to_host(), a_c), _rel(dr_d.copy_to_host(), dr_c))
@@ -550,7 +559,7 @@ def thin_kernel_checks(yaml_path, sets) -> dict:
     diff, visc = wcsph.DIFFUSION[fl.diffusion], wcsph.VISCOSITY[fl.viscosity]
     no_slip = sim.case.walls.slip == "no_slip"
     a_c, dr_c, fs_c = np.zeros((s.n, dim)), np.zeros(s.n), np.zeros((s.n, dim))
-    wcsph.fluid_rates(s.x, s.v, s.vw, s.rho, s.p, s.mf, s.ptype, cs, cn, n, sim.h, sim.a_d, sim.gvec, sim.c0,
+    wcsph.fluid_rates(s.x, s.v, s.v, s.vw, s.rho, s.p, s.mf, s.ptype, cs, cn, n, sim.h, sim.a_d, sim.gvec, sim.c0,
                       sim.rho0, diff, fl.delta, visc, fl.nu, fl.alpha, no_slip, a_c, dr_c, s.inner, True, pl)
     coupling.structure_force(s.x, s.v, s.vw, s.rho, s.p, s.mf, s.m, s.ptype, cs, cn, n, sim.h, sim.a_d, sim.c0, visc,
                              fl.nu, fl.alpha, no_slip, s.inner, True, s.pvem, True, s.psi, True, fs_c, sim.rho0,
@@ -559,7 +568,7 @@ def thin_kernel_checks(yaml_path, sets) -> dict:
     X, V, VW, R, P, G = up(s.x), up(s.v), up(s.vw), up(s.rho), up(s.p), up(np.ascontiguousarray(sim.gvec))
     CS, CN, PT, IN = up(cs), up(cn), up(s.ptype), up(s.inner)
     a_d, dr_d, fs_d = up(np.zeros((s.n, dim))), up(np.zeros(s.n)), up(np.zeros((s.n, dim)))
-    K.launch(K.k_fluid_rates, n, X, V, VW, R, P, up(s.mf), PT, CS, CN, n, sim.h, sim.a_d, G, sim.c0, sim.rho0, diff,
+    K.launch(K.k_fluid_rates, n, X, V, V, VW, R, P, up(s.mf), PT, CS, CN, n, sim.h, sim.a_d, G, sim.c0, sim.rho0, diff,
              fl.delta, visc, fl.nu, fl.alpha, no_slip, a_d, dr_d, IN, True, pl_d)
     K.launch(K.k_structure_force, n, X, V, VW, R, P, up(s.mf), up(s.m), PT, CS, CN, n, sim.h, sim.a_d, sim.c0, visc,
              fl.nu, fl.alpha, no_slip, IN, True, up(s.pvem), True, up(s.psi), True, fs_d, sim.rho0, G, pl_d)
@@ -770,7 +779,7 @@ if __name__ != "__main__":
     def test_device_kernels_equal_cpu(report, dim):
         res = report["kernels"][dim]
         assert "error" not in res, res.get("error")
-        expected = {"neighbour_list", "cells_order", "eos", "walls", "velocity_divergence", "inner_set", "fluid_rates",
+        expected = {"neighbour_list", "cells_order", "eos", "walls", "continuity_velocity", "velocity_divergence", "inner_set", "fluid_rates",
                     "vem_pressure", "vem_acceleration", "hpdc_acceleration", "hpdc_rate", "structure_force",
                     "pairs_first_second", "dhgc", "hourglass_rs", "integrator", "fluid_extremes", "rigid_motion",
                     "halo_refresh"}

@@ -148,7 +148,7 @@ def test_div_is_the_continuity_sum_including_moving_walls(dim):
     eos.update_fluid_pressure(s.rho, p, s.ptype, s.n, c0 * c0, RHO0)
     a = np.zeros((s.n, dim))
     drho = np.zeros(s.n)
-    wcsph.fluid_rates(s.x, s.v, s.v, s.rho, p, s.m, s.ptype, s.start, s.nbr, s.n, s.h, s.a_d, np.zeros(3), c0,
+    wcsph.fluid_rates(s.x, s.v, s.v, s.v, s.rho, p, s.m, s.ptype, s.start, s.nbr, s.n, s.h, s.a_d, np.zeros(3), c0,
                       RHO0, wcsph.DIFFUSION["none"], 0.0, wcsph.VISCOSITY["none"], 0.0, 0.0, False, a, drho,
                       np.zeros(s.n, np.int8), False, wcsph.no_thin_plates(s.n, dim))
     np.testing.assert_array_equal(drho[s.fluid], -s.rho[s.fluid] * d[s.fluid])
@@ -426,7 +426,7 @@ def integrate(s, c0, nsteps, hpdc, record_from=None, delta=0.1):
 
     def rates(start, nbr):
         eos.update_fluid_pressure(rho, p, ptype, n, c0 * c0, RHO0)
-        wcsph.fluid_rates(x, v, v, rho, p, m, ptype, start, nbr, n, h, s.a_d, g, c0, RHO0,
+        wcsph.fluid_rates(x, v, v, v, rho, p, m, ptype, start, nbr, n, h, s.a_d, g, c0, RHO0,
                           wcsph.DIFFUSION["molteni"], delta, wcsph.VISCOSITY["none"], 0.0, 0.0, False, a, drho,
                           np.zeros(len(x), np.int8), False, wcsph.no_thin_plates(len(x), x.shape[1]))
         dv.velocity_divergence(x, v, rho, m, ptype, start, nbr, n, h, s.a_d, div)

@@ -151,7 +151,7 @@ def test_coupling_forces_cancel_with_a_thin_plate(tmp_path, viscosity):
     a = np.zeros_like(s.a)
     acc = np.zeros_like(s.a)
     fl = sim.case.fluid
-    wcsph.fluid_rates(s.x, s.v, s.vw, s.rho, s.p, s.mf, s.ptype, fs_start, fs_nbr, n, sim.h, sim.a_d, sim.gvec,
+    wcsph.fluid_rates(s.x, s.v, s.v, s.vw, s.rho, s.p, s.mf, s.ptype, fs_start, fs_nbr, n, sim.h, sim.a_d, sim.gvec,
                       sim.c0, sim.rho0, wcsph.DIFFUSION[fl.diffusion], fl.delta, wcsph.VISCOSITY[fl.viscosity], fl.nu,
                       fl.alpha, True, a, np.zeros(s.n), s.inner, True, sim.plates())
     a[f] -= sim.gvec[:2]
