@@ -70,7 +70,7 @@
 #              seam open. The culling of the clamped particles (their normals tilt up to 29
 #              degrees with F) was checked: it removes the same fluid-wall pairs as reference
 #              normals would. Remedies measured (parsph.fluid.wcsph, "Contact with walls"): none
-#              is on yet; the failure is not fixed.
+#              was on then; walls.continuity = floors, since the default, is measured below.
 #              Correction: the "first contact" at 0.1942 s was these in-floor particles reaching the
 #              clamped root (at 0.190-0.195 s every fluid particle within 2h of the plate was below
 #              the floor surface; they ran 2.3 cm ahead of the front above the floor). With the
@@ -78,7 +78,31 @@
 #              mirroring the fluid's normal velocity in the continuity sum) no fluid touched the
 #              plate by 0.217 s, and the front above the floor, 0.497 m at 0.2 s (mirror trial),
 #              is within 0.3 cm of the 2D front at dp = 0.002 (0.500 m) where this run's was at
-#              0.539 m.
+#              0.539 m. (That held for the trial only: see the next entry.)
+#            dp = 0.0125 with walls.continuity = floors (the default since 2026-12-15: the floor
+#              mirrors the fluid's normal velocity in continuity and in the VEM/HPDC divergence;
+#              parsph.boundary.walls), 2 ranks, stopped by hand at t = 0.2906 s (12 762 steps,
+#              1 h 37 min on shared cores; restartable from its checkpoint), past the old stop:
+#              no health-check stop; run-out floor penetration -0.20 dp by 0.2 s (no particle
+#              below dp/4; -0.76 dp before), front above the floor 0.536 m at 0.2 s (0.539 before;
+#              the trial's 0.497 m is not reproduced: it mirrored edge particles and left the
+#              divergence of VEM/HPDC on v_w); report: both criteria PASS, first contact
+#              (|F| > 0.1 N) 0.2033 s, which is fluid on the floor above the clamped root; first
+#              fluid within dp of the plate above the floor 0.2124 s (min_fs_distance < dp; the
+#              trial by the same measure 0.2327 s); largest
+#              F_x 35.0 N at 0.277 s; tip +0.0647 m at 0.2906 s, still rising (no first peak
+#              yet); min fluid-structure distance after 0.23 s 0.51 dp; fluid mass exact; largest
+#              speed 5.6 m/s, density error 6.4 %. RMS div_rms / p_noise_rms: 0.228 1/s / 164 Pa
+#              (0.1-0.2 s), 0.322 / 311 (30 ms after contact), 0.645 / 629 (0.242-0.29 s).
+#              Still wrong: (1) the impact presses fluid into the seam between floor and clamped
+#              root (-0.69 to -0.83 dp at the plate's upstream root from 0.24 s, 2 particles), and
+#              a particle near x = 0.545 m into the floor (-0.82 dp at 0.265 s, p 5.3 kPa): the
+#              mirror helps low-pressure films, not impact pressures; (2) from 0.26 s fluid goes
+#              round the plate's side edges through the side walls' layers (the plate spans the
+#              width; deepest -1.68 dp beyond a side face at 0.29 s, 60 particles beyond dp/4, at
+#              x = 0.55-0.61 m, up to 0.11 m high). walls.continuity = faces (every face) kept the
+#              side penetration at -0.41 dp to 0.2 s (against -0.69 dp) but was not run through the
+#              impact (it makes the hydrostatic tank's side columns drift; boundary.walls).
 #          The contact comes later on refinement (2D, dp = 0.002: 0.2420 s); at dp = 0.0125 mostly
 #          because of the in-floor artefact above. Part of it is the equivalent plate: its upstream face is 0.036 m (dp = 0.02) and 0.021 m (dp = 0.0125)
 #          nearer the gate than the 4 mm plate's, ~12 and ~7 ms at the ~3 m/s front.

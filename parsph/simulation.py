@@ -963,6 +963,10 @@ class Simulation:
             log.info(f"  multi-rate: fluid step at most {self.added_mass_dt:.3e} s while wetted (fsi.added_mass_limit = "
                      f"{f.added_mass_limit:g} of mu / (rho_f c_f), fsi.interface_limit = {f.interface_limit:g} over "
                      f"omega_i, for the lightest structure)")
+        if self.has_fluid and c.walls.continuity != "wall":
+            n_face = comm.allreduce_sum(int(np.any(self.store.wn[: self.store.n_owned] != 0.0, axis=1).sum()))
+            log.info(f"  walls.continuity = {c.walls.continuity}: {n_face} tank wall particles mirror the fluid's "
+                     f"normal velocity in continuity" + ("" if n_face else " (none: no fixed tank face)"))
         if self.restart_step is None:
             self.rates()
             diag.write(self.step, self.t, 0.0, self.diagnostics(), self.bodies.n_fallback)

@@ -55,10 +55,18 @@ with floors only 2.73 mm/s; in the plain dam break (cases/dam_break_2d.yaml, a/d
 the right-wall impact reached a 9.8 % density error with ``faces`` against 5.3 % with ``wall``.
 The mechanism of the side-wall drift is not understood. ``faces`` kept the 3D dam break's fluid
 closer inside the side walls (dp = 0.0125, to 0.2 s: deepest -0.41 dp beyond a side face, 2
-particles beyond dp/4, against -0.97 dp and 40 with ``wall``).
+particles beyond dp/4, against -0.97 dp and 40 with ``wall``). With ``floors`` case 5 in 2D
+(dp = 0.002, to 0.07 s) has its deepest particle at -0.42 dp instead of -1.12 dp, in 3D (dp =
+0.0125) -0.20 dp by 0.2 s instead of -0.76 dp, and the 3D run went through the impact past the
+old health-check stop (cases/dam_break_elastic_plate_3d.yaml has the figures and what is still
+wrong: impact pressures still press fluid into the floor-root seam, and fluid passes the plate's
+side edges through the side walls). A guess, not tested: the mirrored continuity and Adami's
+pressure term are not derived from one energy, so the pair can do net work on the fluid at a
+vertical face, where stratification does not hold a slow circulation back as it does at a floor.
 
 A wall particle without fluid neighbours keeps p = 0, rho = rho_0. The wall's own velocity
-``v_w`` enters the continuity equation of the fluid (moving walls, Adami eq. 22-23); ``a_w`` is
+``v_w`` enters the continuity equation of the fluid (moving walls, Adami eq. 22-23; at tank faces
+with a normal, the continuity velocity above); ``a_w`` is
 the wall's prescribed acceleration (zero for fixed walls; for a structure particle zero, or its
 mean acceleration over the previous step with fsi.structure_acceleration).
 """
