@@ -85,8 +85,10 @@
 #              1 h 37 min on shared cores; restartable from its checkpoint), past the old stop:
 #              no health-check stop; run-out floor penetration -0.20 dp by 0.2 s (no particle
 #              below dp/4; -0.76 dp before), front above the floor 0.536 m at 0.2 s (0.539 before;
-#              the trial's 0.497 m is not reproduced: it mirrored edge particles and left the
-#              divergence of VEM/HPDC on v_w); report: both criteria PASS, first contact
+#              the trial's 0.497 m is not reproduced; a rerun to 0.2 s with the VEM/HPDC
+#              divergence on v_w as in the trial, the continuity mirrored as in the default, gave
+#              0.4915 m and -0.32 dp: the 4.4 cm are the divergence, not the trial's edges; which
+#              is right is open, the 2D front at dp = 0.002 is 0.500 m); report: both criteria PASS, first contact
 #              (|F| > 0.1 N) 0.2033 s, which is fluid on the floor above the clamped root; first
 #              fluid within dp of the plate above the floor 0.2124 s (min_fs_distance < dp; the
 #              trial by the same measure 0.2327 s); largest
@@ -104,8 +106,9 @@
 #              side penetration at -0.41 dp to 0.2 s (against -0.69 dp) but was not run through the
 #              impact (it makes the hydrostatic tank's side columns drift; boundary.walls).
 #          The contact comes later on refinement (2D, dp = 0.002: 0.2420 s); at dp = 0.0125 mostly
-#          because of the in-floor artefact above. Part of it is the equivalent plate: its upstream face is 0.036 m (dp = 0.02) and 0.021 m (dp = 0.0125)
-#          nearer the gate than the 4 mm plate's, ~12 and ~7 ms at the ~3 m/s front.
+#          because of the in-floor artefact above. Part of it is the equivalent plate: its upstream
+#          face is 0.036 m (dp = 0.02) and 0.021 m (dp = 0.0125) nearer the gate than the 4 mm
+#          plate's, ~12 and ~7 ms at the ~3 m/s front.
 #   full   the original study's resolution, dp = 0.001 (4 particles across the 4 mm plate;
 #          16 M water, ~22 M particles in all; GPU or CPU cluster nodes):
 #          --set particles.dp=0.001   (jobs/dam_break_3d.sbatch)
