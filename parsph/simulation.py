@@ -292,8 +292,7 @@ class Simulation:
         out = []
         for k, m in enumerate(case.walls.motions):
             where = f"walls.motions[{k}]"
-            blk = [b for b in self.blocks if b[0] == m.group and b[1] == "wall"]
-            _, _, first, count = blk[0]
+            first, count = self._wall_block(m.group)
             law = None
             if m.series is not None:
                 sf = m.series
@@ -324,12 +323,19 @@ class Simulation:
         for t in case.walls.tanks:
             if t.name in moving:
                 continue
-            for name, kind, first, count in self.blocks:
-                if kind == "wall" and name == t.name:
-                    rows = (data["gid"] >= first) & (data["gid"] < first + count) & (data["ptype"] == WALL)
-                    wn[rows] = walls.tank_normals(data["X"][rows], t.lo, t.hi, self.dp, case.tank_layers(t),
-                                                  t.open_top, case.up_axis, case.walls.continuity == "floors")
+            first, count = self._wall_block(t.name)
+            rows = (data["gid"] >= first) & (data["gid"] < first + count) & (data["ptype"] == WALL)
+            wn[rows] = walls.tank_normals(data["X"][rows], t.lo, t.hi, self.dp, case.tank_layers(t), t.open_top,
+                                          case.up_axis, case.walls.continuity == "floors")
         return wn
+
+    def _wall_block(self, name: str):
+        """(first gid, count) of the wall block ``name`` (a tank, a wall box or a structure's clamp
+        walls) in the generation table; None when there is none (names are unique, Case checks)."""
+        for bname, kind, first, count in self.blocks:
+            if kind == "wall" and bname == name:
+                return first, count
+        return None
 
     def _build_mounted(self, case, data) -> list:
         """[(index into self.motions, gids)] of the clamped particles that a moving wall group
@@ -340,9 +346,9 @@ class Simulation:
                 continue
             mi = [i for i, m in enumerate(case.walls.motions) if m.group == st.clamped_to][0]
             sel = (data["ptype"] == SOLID) & (data["body"] == k) & (data["fixed"] != 0)
-            for name, kind, first, count in self.blocks:
-                if kind == "wall" and name == generate.clamp_wall_name(st):
-                    sel |= (data["gid"] >= first) & (data["gid"] < first + count)
+            blk = self._wall_block(generate.clamp_wall_name(st))
+            if blk is not None:
+                sel |= (data["gid"] >= blk[0]) & (data["gid"] < blk[0] + blk[1])
             out.append((mi, np.sort(data["gid"][sel])))
         return out
 

@@ -195,12 +195,11 @@ def build(jit, w_kernel):
             vw[i, 1] = 2.0 * v[i, 1] - (su1_0 + su1_1) / sw
             if three:
                 vw[i, 2] = 2.0 * v[i, 2] - (su2_0 + su2_1) / sw
-            return
         else:
             p[i] = 0.0
             rho[i] = rho0
-        for d in range(x.shape[1]):
-            vw[i, d] = v[i, d]
+            for d in range(x.shape[1]):
+                vw[i, d] = v[i, d]
 
     return extrapolate_one
 
@@ -258,11 +257,9 @@ def tank_normals(x: np.ndarray, lo, hi, dp: float, layers: int, open_top: bool, 
     lo_in, hi_in, _, _ = generate.tank_boxes(lo, hi, dp, layers, open_top, up_axis)
     below = x < lo_in
     above = x > hi_in
-    out = below | above
-    one = out.sum(axis=1) == 1
-    wn = np.zeros_like(x, dtype=np.float64)
-    wn[one & below.any(axis=1)] = below[one & below.any(axis=1)].astype(np.float64)
-    wn[one & above.any(axis=1)] = -above[one & above.any(axis=1)].astype(np.float64)
+    one = (below | above).sum(axis=1) == 1
+    # +1 below a lower face, -1 above an upper one: the inward normal where exactly one axis is out
+    wn = np.where(one[:, None], below.astype(np.float64) - above.astype(np.float64), 0.0)
     if floors_only:
         side = np.arange(x.shape[1]) != up_axis
         wn[:, side] = 0.0
