@@ -32,8 +32,9 @@ def dam_break(tmp_path_factory):
     return outs
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the front runs 21 % ahead of Koshizuka & Oka at T = 2.72 "
-                   "(a/dp = 40 and 80 agree within 0.5 %); see the note on the foundation issue")
+@pytest.mark.xfail(strict=True, reason="measured: the front runs 22 % ahead of Koshizuka & Oka at T = 2.72 "
+                   "(21 % before walls.continuity = floors; a/dp = 40 and 80 agreed within 0.5 %); see the "
+                   "note on the foundation issue")
 def test_dam_break_front_against_koshizuka_oka(dam_break):
     c = criteria(dam_break[40])["surge front within 5 % of Koshizuka & Oka (T <= 3)"]
     assert c["passed"], c["detail"]
