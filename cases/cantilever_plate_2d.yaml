@@ -22,7 +22,13 @@
 #     at H/dp = 20: T = 0.25539 s (+0.51 %), drift 1.54 %.
 #     DHGC-vs-constant still FAILS, at H/dp = 10 and 20: the discretisation is still softer
 #     than the continuum (+1.7 / +0.7 % modal), and alpha = 5's stiffening (0.6 / 0.3 % more than
-#     DHGC's in these runs) partly cancels that.
+#     DHGC's in these runs) partly cancels that. Why DHGC stiffens less (2026-12-15): on this
+#     smooth motion its ratio e^k / e^(k-N) is 1, i.e. DHGC is constant alpha = 1: modal
+#     (cantilever_sph_modal.py --clamp face --alpha 0 1 5) 0.25943 / 0.25784 / 0.25621 s against
+#     0.25782 s (DHGC + RS) and 0.25619 s (alpha 5 + RS) in time. DHGC would win only with an
+#     unstabilised plate less than ~0.95 % above the thin-plate period (here 2.10 %); the bulk
+#     plate alone rings 0.66 % slower at H/dp = 10 (free-free, plate_free_free_modal.py, 2nd order),
+#     the rest is the clamp (slower); parsph.solid.stabilisation has the arithmetic.
 #   fill (--set structures[0].clamp_nodes=fill), DHGC + RS: T = 0.2621 s (+3.15 %, FAILS 3 %);
 #     the error sits at the clamp (root rotation ~4e-3 rad, 3.5 % of the tip deflection: the fits
 #     of the particles within 2h of x = 0 straddle the root's jump in curvature).

@@ -104,7 +104,18 @@
 #              width; deepest -1.68 dp beyond a side face at 0.29 s, 60 particles beyond dp/4, at
 #              x = 0.55-0.61 m, up to 0.11 m high). walls.continuity = faces (every face) kept the
 #              side penetration at -0.41 dp to 0.2 s (against -0.69 dp) but was not run through the
-#              impact (it makes the hydrostatic tank's side columns drift; boundary.walls).
+#              impact (it damps the hydrostatic tank's start-up motion more slowly; boundary.walls).
+#              Continued from its checkpoint (2026-12-15, --restart auto, the same --set list and
+#              --set time.end=0.4; stopped by hand at t = 0.3305 s, 17 551 steps): first tip peak
+#              +0.0674 m at 0.310 s, then +0.0647 m at 0.329 s under F_x 22-27 N. But from 0.30 s
+#              the side leak grows: 86 particles beyond dp/4 of a side face at 0.305 s and 124 at
+#              0.325 s, the deepest 3.0-3.4 dp out (through 3 of the 4 wall layers), at x = 0.11-0.84
+#              m and up to z = 0.35 m; others in the right wall's corner with the floor (x = 0.82 m,
+#              z = -0.03 m, 100 kPa); the largest density error rose to 36 % and the fastest
+#              (leaked) particles to 13-21 m/s. The leaked particles are mostly at low positive
+#              pressure (median 0.2-0.8 kPa; 10th percentile -0.1 to -17 kPa), like the run-out film
+#              before the floor mirror: not suction, so walls.continuity = faces is the next trial.
+#              So the peak at 0.310 s is this resolution's figure, with a leaking side.
 #          The contact comes later on refinement (2D, dp = 0.002: 0.2420 s); at dp = 0.0125 mostly
 #          because of the in-floor artefact above. Part of it is the equivalent plate: its upstream
 #          face is 0.036 m (dp = 0.02) and 0.021 m (dp = 0.0125) nearer the gate than the 4 mm

@@ -26,6 +26,13 @@
 #       the fluid in the corners at x = 0 and L had no boundary where the root used to be.
 #   With face, F_y on the plate is 0.9 % below the water's weight: the corner fluid also pushes
 #   on the clamp walls, which are not structure.
+#   DHGC is constant alpha = 1 here (2026-12-15: every plate particle 1.000 +- 0.005 from 0.02 s;
+#   its ratio e^k / e^(k-N) is 1 for a steady error, parsph.solid.stabilisation), and the CI
+#   tier's -7.771e-5 m (+13.4 %) is the static plate at alpha = 1 (+13.2 %;
+#   hydrostatic_plate_static.py --clamp face --alpha 0 1 5: +16.0 / +13.2 / +9.2 %). At 10 across
+#   the static values are +6.33 / +5.09 / +3.70 %, so the full tier is expected near +5.1 %
+#   against its 5 % bar (not run: hours here). The plate's bulk converges at second order
+#   (cases/reference/plate_free_free_modal.py); the clamp's part converges at order ~1.5.
 # Tiers: CI   (this file, dp = 0.0125: 4 particles across the plate, 0.2 s; the criteria average
 #             over t >= 0.1 s; at 4 across they report, the full tier judges)
 #        full --set particles.dp=0.005 --set time.end=1.0 --set "report.criteria[0].window=[0.5]"

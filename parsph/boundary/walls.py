@@ -53,16 +53,21 @@ hydrostatic tank's CI tier (H/dp = 20, 2 s) ended with the first column beside e
 sliding down at 3.8 mm/s (max |v| 3.79 against 2.68 mm/s with ``wall``; the case's bar 3.13),
 with floors only 2.73 mm/s; in the plain dam break (cases/dam_break_2d.yaml, a/dp = 40, to 0.3 s)
 the right-wall impact reached a 9.8 % density error with ``faces`` against 5.3 % with ``wall``.
-The mechanism of the side-wall drift is not understood. ``faces`` kept the 3D dam break's fluid
+It is not a growing drift but the start-up motion of the column (the surface layer settling)
+damped more slowly: run on (CI tier to 6 s), max |v| with ``faces`` / ``wall`` is 10.9 / 6.4
+(0.5 s), 3.80 / 2.68 (2 s), 2.07 / 1.61 (3 s), 1.13 / 1.16 mm/s (6 s); at the full tier (H/dp =
+50, to 3 s) ``faces`` passes (max |v| 1.22 / 1.07 mm/s at 2 s), but its RMS speed stays near
+0.4 mm/s to 3 s where ``wall``'s falls from 0.66 to 0.13 mm/s. Why it damps more slowly is not
+understood (a guess, not tested: a mirrored face gives back the normal motion like a rigid mirror,
+where Adami's form, v_w in continuity, yields half as much and so absorbs some of the slow
+modes). ``faces`` kept the 3D dam break's fluid
 closer inside the side walls (dp = 0.0125, to 0.2 s: deepest -0.41 dp beyond a side face, 2
 particles beyond dp/4, against -0.97 dp and 40 with ``wall``). With ``floors`` case 5 in 2D
 (dp = 0.002, to 0.07 s) has its deepest particle at -0.42 dp instead of -1.12 dp, in 3D (dp =
 0.0125) -0.20 dp by 0.2 s instead of -0.76 dp, and the 3D run went through the impact past the
 old health-check stop (cases/dam_break_elastic_plate_3d.yaml has the figures and what is still
 wrong: impact pressures still press fluid into the floor-root seam, and fluid passes the plate's
-side edges through the side walls). A guess, not tested: the mirrored continuity and Adami's
-pressure term are not derived from one energy, so the pair can do net work on the fluid at a
-vertical face, where stratification does not hold a slow circulation back as it does at a floor.
+side edges through the side walls).
 
 A wall particle without fluid neighbours keeps p = 0, rho = rho_0. The wall's own velocity
 ``v_w`` enters the continuity equation of the fluid (moving walls, Adami eq. 22-23; at tank faces

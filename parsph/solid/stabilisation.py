@@ -48,6 +48,23 @@ The paper's constants are not public; the choices and why:
     starts at 1 (or alpha_min from an undeformed start) and follows the growth from step one.
   * state: the history is a ring buffer ``hist`` (N, Nparticles) plus the update counter k,
     checkpointable as is; column i is a per-particle field (it travels with particle i).
+
+What DHGC amounts to (measured 2026-12-15): the ratio is 1 whenever the error is steady or changes
+slowly over N steps (N dt = 2h / c_p, far below any structural period), so on smooth motion DHGC is
+constant alpha = 1; it departs from 1 only where an error grows or decays within ~N steps (a zig-zag
+mode starting, an impact); in case 4's CI tier every plate particle has alpha = 1.000 +- 0.005 from
+t = 0.02 s on (snapshots; 0.1 before the first error), in case 2's CI run 0.96-1.17 (the particles'
+mean 0.98-1.05) over the first 0.3 s. Case 2's cantilever at H/dp = 10 (face clamp): DHGC + RS in
+time 0.25782 s, the linearised plate at constant alpha = 1 0.25784 s
+(cases/reference/cantilever_sph_modal.py --clamp face --alpha 0 1 5: 0.25943 / 0.25784 / 0.25621 s;
+constant alpha = 5 + RS in time 0.25619 s). Case 4's CI-tier FSI deflection (+13.4 % against the
+thin plate) is the static alpha = 1 value (+13.2 %; alpha 0: +16.0 %). So VALIDATION.md's "DHGC's
+period error smaller than constant alpha = 5's" needs an elastic plate already within ~0.5 % of the
+continuum: alpha = 1 and 5 shorten the H/dp = 10 period by 0.63 and 1.27 %, so DHGC wins only if the
+unstabilised period is less than ~0.95 % above the thin-plate value; it is 2.10 % above (1.68 %
+above the continuum: the plate's bulk about 0.7 %, second order in dp,
+cases/reference/plate_free_free_modal.py; the clamp about 1.0 %, converging more slowly).
+
 Call ``DHGC.update`` once per time step (a predictor–corrector can update in one stage and reuse
 alpha, or use ``peek``).
 

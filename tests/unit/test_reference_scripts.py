@@ -65,3 +65,29 @@ def test_face_clamp_brings_the_clamped_plate_closer_to_the_continuum():
     fill, face = (st.sph_deflection(4, c) / st.W_THIN for c in ("fill", "face"))
     assert cont < face < fill
     assert face - cont < 0.7 * (fill - cont)
+
+
+def test_free_plate_bending_converges_at_second_order():
+    """The plate's bulk without a clamp (plate_free_free_modal.py): the first free-free bending
+    frequency of the linearised SPH plate approaches the plane-strain continuum from below at second
+    order in dp (measured -4.43 % at H/dp = 4, -1.05 % at 8: ratio 4.2), so the slower-converging
+    part of the clamped plates' softness is the clamp's."""
+    ff = script("plate_free_free_modal")
+    w_fe = ff.fe_omega(20, 2)
+    errs = []
+    for hdp in (4, 8):
+        w, share, _ = ff.sph_omega(hdp)
+        assert share > 0.95  # the mode found is the bending one
+        errs.append(w / w_fe - 1)
+    assert errs[1] < 0 and errs[0] < errs[1]  # softer than the continuum, less so when refined
+    assert errs[0] / errs[1] > 3.0  # second order gives 4, first order 2
+
+
+def test_hourglass_control_stiffens_the_clamped_plate_but_not_past_the_continuum():
+    """Case 4's plate, statically, face clamp, H/dp = 4 (hydrostatic_plate_static.py --alpha):
+    measured +16.0 / +13.2 / +9.2 % against the thin plate at alpha = 0 / 1 / 5, continuum +2.45 %.
+    DHGC applies alpha = 1 to a steady hourglass error, which is why its plate is the softer one."""
+    st = script("hydrostatic_plate_static")
+    cont = st.fe_deflection(40, 2) / st.W_THIN
+    w0, w1, w5 = (st.sph_deflection(4, "face", al) / st.W_THIN for al in (0.0, 1.0, 5.0))
+    assert w0 > w1 > w5 > cont
