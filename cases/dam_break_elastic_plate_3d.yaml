@@ -51,7 +51,15 @@
 #            dp = 0.02 (CI tier, 20 376 particles, 1 thread, to 0.261 s in 45 min, shared cores):
 #              first contact (|F| > 0.1 N) t = 0.1727 s (without the contact force 0.1720 s);
 #              first tip peak +0.0960 m at 0.253 s; min fluid-structure distance after contact
-#              0.431 dp; fluid mass exact
+#              0.431 dp; fluid mass exact (walls.continuity did not exist yet: Adami's "wall")
+#            dp = 0.02 with walls.continuity = floors (2026-12-15, 2 ranks, to 0.3 s, 15 494 steps in
+#              31 min): first contact 0.1869 s, first tip peak +0.0887 m at 0.283 s (+0.0768 m at
+#              0.30 s), both criteria pass; floor: run-out >= -0.36 dp (2 particles beyond dp/4 at
+#              0.24 s only); side faces: deepest -0.49 dp before 0.25 s (up to 20 particles beyond
+#              dp/4), -0.92 dp and 32 in 0.25-0.3 s. The same with walls.continuity = faces: contact
+#              0.1835 s, first peak +0.0825 m at 0.277 s; side faces -0.29 dp (at most 4 beyond dp/4)
+#              before 0.25 s, -0.61 dp and 20 in 0.25-0.3 s; floor >= -0.12 dp: faces reduces the
+#              side leak through the impact by about a third, it does not remove it
 #            dp = 0.0125 (2 ranks, to 0.2726 s, 11 500 steps in 1 h 40 min of running): first contact
 #              t = 0.1942 s; tip +0.0624 m at 0.2724 s, still rising (no first peak yet); min
 #              fluid-structure distance after contact 0.349 dp; fluid mass to round-off. Then the
@@ -114,7 +122,8 @@
 #              z = -0.03 m, 100 kPa); the largest density error rose to 36 % and the fastest
 #              (leaked) particles to 13-21 m/s. The leaked particles are mostly at low positive
 #              pressure (median 0.2-0.8 kPa; 10th percentile -0.1 to -17 kPa), like the run-out film
-#              before the floor mirror: not suction, so walls.continuity = faces is the next trial.
+#              before the floor mirror: not suction; walls.continuity = faces cut the side leak by
+#              about a third at dp = 0.02 (above).
 #              So the peak at 0.310 s is this resolution's figure, with a leaking side.
 #          The contact comes later on refinement (2D, dp = 0.002: 0.2420 s); at dp = 0.0125 mostly
 #          because of the in-floor artefact above. Part of it is the equivalent plate: its upstream
