@@ -31,6 +31,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", ".."))
 sys.path.insert(0, os.path.dirname(__file__))
 
 import cantilever_plane_strain_fe as fe  # noqa: E402  (Q9 shape functions and plane-strain elasticity)
+import cantilever_sph_modal as md  # noqa: E402  (bending_mode: the eigenvector nearest a shape)
 from parsph.particles import generate  # noqa: E402
 from parsph.solid import linearise, materials, tlsph  # noqa: E402
 
@@ -70,8 +71,7 @@ def sph_omega(hdp: int):
 
     K = linearise.stiffness(acc, X, np.arange(len(X)), 1e-7 * dp)
     lam, vec = np.linalg.eigh(0.5 * (K + K.T))
-    share = np.abs(vec.T @ shape(X))
-    k = int(np.argmax(share))
+    k, share = md.bending_mode(vec, shape(X))
     return math.sqrt(lam[k]), float(share[k]), k - 3
 
 

@@ -83,6 +83,7 @@ import numba
 import numpy as np
 
 from parsph.backend import CPU_JIT, PARALLEL_JIT
+from parsph.particles import generate
 from parsph.particles.fields import SOLID, WALL
 from parsph.sph import smoothing
 
@@ -257,8 +258,6 @@ def tank_normals(x: np.ndarray, lo, hi, dp: float, layers: int, open_top: bool, 
     more axes; a particle there has no single face, and mirroring along either let fluid through
     the corner in a trial, module docstring) and inside it. ``floors_only``: only the faces across
     the up axis (floor, closed top) get theirs (walls.continuity: floors)."""
-    from parsph.particles import generate
-
     lo_in, hi_in, _, _ = generate.tank_boxes(lo, hi, dp, layers, open_top, up_axis)
     below = x < lo_in
     above = x > hi_in
