@@ -53,7 +53,8 @@
 #              first tip peak +0.0960 m at 0.253 s; min fluid-structure distance after contact
 #              0.431 dp; fluid mass exact (walls.continuity did not exist yet: Adami's "wall")
 #            dp = 0.02 with walls.continuity = floors (2026-12-15, 2 ranks, to 0.3 s, 15 494 steps in
-#              31 min): first contact 0.1869 s, first tip peak +0.0887 m at 0.283 s (+0.0768 m at
+#              30 min; 19.9 min since the list-build, culling and VEM + HPDC speed-ups of the same
+#              day, with a bitwise identical diagnostics.csv): first contact 0.1869 s, first tip peak +0.0887 m at 0.283 s (+0.0768 m at
 #              0.30 s), both criteria pass; floor: run-out >= -0.36 dp (2 particles beyond dp/4 at
 #              0.24 s only); side faces: deepest -0.49 dp before 0.25 s (up to 20 particles beyond
 #              dp/4), -0.92 dp and 32 in 0.25-0.3 s. The same with walls.continuity = faces: contact

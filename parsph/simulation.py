@@ -547,11 +547,11 @@ class Simulation:
         self.halo.build_ghosts(s)
         self.cells.sort(s.xb, s.gid)
         self.nlist.build(s.xb, s.ptype, self.cells, s.n_owned)
+        if self.thin:  # what the plate culling of every rate evaluation until the next build shares
+            self.cull_plan = thin.cull_plan(s.xb, s.gid, s.ptype, s.tT, s.n_owned, self.h, self.dp, self.cells)
         self.solid_rows = np.flatnonzero(s.ptype == SOLID)
         self._fluid_rows = np.flatnonzero(s.ptype[: s.n_owned] == FLUID)
         self._div = np.zeros(s.n)
-        self._acc = np.zeros((s.n, self.dim))
-        self._acc2 = np.zeros((s.n, self.dim))
         if self.bodies:
             self.bodies.rebuild(s, self.comm, self.halo)
         self.builds += 1
@@ -617,7 +617,7 @@ class Simulation:
             thin.plate_geometry(s.x, s.F, s.body, s.ptype, s.tT, s.td0, self.thin_axes, n, s.tn, s.tm)
             self.halo.refresh(s, ("tn", "tm"), SOLID)
             start, nbr = thin.cull(s.x, s.gid, s.ptype, s.tT, s.tn, s.tm, nl.start, nl.nbr, n, self.h, self.dp,
-                                   self.cells)
+                                   self.cells, self.cull_plan)
             self.culled = int(len(nl.nbr) - len(nbr))
         self.fluid_lists = (start, nbr)  # the lists the fluid kernels used (tests, diagnostics)
         no_slip = c.walls.slip == "no_slip"
@@ -647,30 +647,15 @@ class Simulation:
         elif fl.hpdc:
             divergence.velocity_divergence(s.x, vc, s.rho, s.mf, s.ptype, start, nbr, n, self.h, self.a_d,
                                            self._div)
+        if fl.vem:  # p_VEM from the previous step's divergence and step (zero on the first step)
+            divergence.vem_pressure(s.rho, s.divu, self.c0, self.dt, s.ptype, n, s.pvem)
+        if fl.vem or fl.hpdc:  # the fluid-rates loop reads both on fluid ghosts
+            self.halo.refresh(s, ("pvem", "psi") if fl.vem and fl.hpdc else ("pvem",) if fl.vem else ("psi",), FLUID)
+        dc = (bool(fl.vem), bool(fl.hpdc), s.pvem, s.psi) if (fl.vem or fl.hpdc) else wcsph.NO_DIVERGENCE_CONTROL
         wcsph.fluid_rates(s.x, v, vc, s.vw, s.rho, s.p, s.mf, s.ptype, start, nbr, n, self.h, self.a_d,
                           self.gvec, self.c0, self.rho0, wcsph.DIFFUSION[fl.diffusion], fl.delta,
-                          visc, fl.nu, fl.alpha, no_slip, s.a, s.drho, s.inner, fl.vem, plates)
-        fluid = self._fluid_rows
-        if fl.vem and fl.hpdc:  # both accelerations in one loop, added in the order of the branches below
-            divergence.vem_pressure(s.rho, s.divu, self.c0, self.dt, s.ptype, n, s.pvem)
-            self.halo.refresh(s, ("pvem", "psi"), FLUID)
-            divergence.vem_hpdc_acceleration(s.x, s.rho, s.mf, s.ptype, s.pvem, s.inner, s.psi, start, nbr, n,
-                                             self.h, self.a_d, self._acc, self._acc2)
-            s.a[fluid] += self._acc[fluid]
-            s.a[fluid] += self._acc2[fluid]
-            divergence.hpdc_rate(s.psi, self._div, s.p, s.rho, s.ptype, n, self.c0, fl.hpdc_kp, self.h, s.dpsi)
-        elif fl.vem:
-            # p_VEM from the previous step's divergence and step (zero on the first step)
-            divergence.vem_pressure(s.rho, s.divu, self.c0, self.dt, s.ptype, n, s.pvem)
-            self.halo.refresh(s, ("pvem",), FLUID)
-            divergence.vem_acceleration(s.x, s.rho, s.mf, s.ptype, s.pvem, s.inner, start, nbr, n, self.h,
-                                        self.a_d, self._acc)
-            s.a[fluid] += self._acc[fluid]
-        elif fl.hpdc:
-            self.halo.refresh(s, ("psi",), FLUID)
-            divergence.hpdc_acceleration(s.x, s.rho, s.mf, s.ptype, s.psi, start, nbr, n, self.h, self.a_d,
-                                         self._acc)
-            s.a[fluid] += self._acc[fluid]
+                          visc, fl.nu, fl.alpha, no_slip, s.a, s.drho, s.inner, fl.vem, plates, dc)
+        if fl.hpdc:
             divergence.hpdc_rate(s.psi, self._div, s.p, s.rho, s.ptype, n, self.c0, fl.hpdc_kp, self.h, s.dpsi)
         if self.bodies:
             coupling.structure_force(s.x, v, s.vw, s.rho, s.p, s.mf, s.m, s.ptype, start, nbr, n, self.h,
@@ -880,7 +865,7 @@ class Simulation:
             start, nbr = nl.start, nl.nbr
             if self.thin:  # the lists the fluid sees (plate geometry of the last rate evaluation)
                 start, nbr = thin.cull(s.x, s.gid, s.ptype, s.tT, s.tn, s.tm, nl.start, nl.nbr, n, self.h, self.dp,
-                                       self.cells)
+                                       self.cells, self.cull_plan)
             div = np.zeros(s.n)
             inner = np.zeros(s.n, np.int8)
             surface = np.zeros(s.n, np.int8)

@@ -12,8 +12,9 @@ are the CPU's arrays exactly (tested), and every body sums its neighbours in the
   4. placement by an atomic cursor per cell (order inside a cell arbitrary at this point), then an
      insertion sort of each cell by gid (one thread per cell): a cell's content is then fixed by
      gid alone, whatever the atomics did
-  5. neighbour counts per particle (27 or 9 cells in the fixed offset order), inclusive scan ->
-     start, then the fill pass: the body of sph.neighbours._count_or_fill.
+  5. the flags of the cells holding fluid (sph.neighbours.fluid_cells: non-fluid particles skip
+     the others), neighbour counts per particle (27 or 9 cells in the fixed offset order),
+     inclusive scan -> start, then the fill pass: the body of sph.neighbours._count_or_fill.
 
 The scans are chunked (each thread scans ``SCAN_CHUNK`` entries serially, the chunk totals are
 scanned recursively, offsets added): integer sums, so exact. Only scalars (the grid window, the
@@ -136,16 +137,27 @@ def k_iota(a, n):
 
 
 # the CPU's per-particle list body (sph.neighbours.build) and cell-key function, compiled for the device
-_list_one = neighbours.build(DEVICE_JIT, cell_key)
+_fluid_cell_key, _list_one = neighbours.build(DEVICE_JIT, cell_key)
 
 
 @KERNEL_JIT
-def k_nbr(x, ptype, coords, order, cell_start, cmin, ncell, n_owned, r2list, start, out, fill):
+def k_fluid_cells(coords, ptype, cmin, ncell, flag, n):
+    """as sph.neighbours.fluid_cells: flag[key] = 1 for every cell holding a fluid particle (every
+    writer writes the same 1, so the race is harmless); flag zeroed beforehand."""
+    k = cuda.grid(1)
+    if k < n:
+        key = _fluid_cell_key(k, coords, ptype, cmin, ncell)
+        if key >= 0:
+            flag[key] = 1
+
+
+@KERNEL_JIT
+def k_nbr(x, ptype, coords, order, cell_start, cmin, ncell, cfluid, n_owned, r2list, start, out, fill):
     """One particle of sph.neighbours._count_or_fill: count (fill = False, into start[i + 1]) or
     write its neighbours from out[start[i]] on (fill = True)."""
     i = cuda.grid(1)
     if i < n_owned:
-        _list_one(i, x, ptype, coords, order, cell_start, cmin, ncell, r2list, start, out, fill)
+        _list_one(i, x, ptype, coords, order, cell_start, cmin, ncell, cfluid, r2list, start, out, fill)
 
 
 def grid_window(coords, n: int, dim: int) -> tuple[np.ndarray, np.ndarray]:
@@ -210,14 +222,17 @@ class DeviceCells:
         """CSR neighbour list of the owned particles (sph.neighbours.NeighbourList.build)."""
         start = cuda.to_device(np.zeros(n_owned + 1, np.int64))
         dummy = cuda.device_array(1, dtype=np.int32)
-        launch(k_nbr, n_owned, x, ptype, self.coords, self.order, self.cell_start, self.cmin, self.ncell,
+        n_all = self.coords.shape[0]  # owned and ghosts: the cells hold both
+        cfluid = cuda.to_device(np.zeros(self.ntot, np.int8))
+        launch(k_fluid_cells, n_all, self.coords, ptype, self.cmin, self.ncell, cfluid, n_all)
+        launch(k_nbr, n_owned, x, ptype, self.coords, self.order, self.cell_start, self.cmin, self.ncell, cfluid,
                n_owned, self.r2list, start, dummy, False)
         inclusive_scan(start)
         total = int(start[n_owned:n_owned + 1].copy_to_host()[0])
         if self.nbr is None or total > self.capacity:
             self.capacity = max(1, int(total * 1.2))  # slack: rebuilds rarely need a new buffer
             self.nbr = cuda.device_array(self.capacity, dtype=np.int32)
-        launch(k_nbr, n_owned, x, ptype, self.coords, self.order, self.cell_start, self.cmin, self.ncell,
+        launch(k_nbr, n_owned, x, ptype, self.coords, self.order, self.cell_start, self.cmin, self.ncell, cfluid,
                n_owned, self.r2list, start, self.nbr, True)
         self.start = start
         self.n_entries = total

@@ -396,7 +396,6 @@ class DeviceStepper:
         self.mnt = cuda.to_device(mnt)
         self.gvec = cuda.to_device(np.ascontiguousarray(sim.gvec))
         self.div = cuda.device_array(n)
-        self.acc = cuda.device_array((n, dim))
         self.vfl = cuda.device_array((n, dim)) if sim.subcycle else None
         self.scr1 = cuda.device_array(n)
         self.scr2 = cuda.device_array(n)
@@ -459,10 +458,11 @@ class DeviceStepper:
         sim.cells.cmin, sim.cells.ncell = c.cmin_h.copy(), c.ncell_h.copy()
         sim.nlist.start = c.start.copy_to_host()
         sim.nlist.nbr = c.nbr[: c.n_entries].copy_to_host() if c.n_entries else np.zeros(0, np.int32)
+        if sim.thin:  # the host's culling plan of these rows and cells (Simulation.build_neighbours)
+            sim.cull_plan = thin.cull_plan(s.xb, s.gid, s.ptype, s.tT, s.n_owned, sim.h, sim.dp, sim.cells)
         sim.solid_rows = np.flatnonzero(s.ptype == SOLID)
         sim._fluid_rows = np.flatnonzero(s.ptype[: s.n_owned] == 0)
         sim._div = np.zeros(s.n)
-        sim._acc = np.zeros((s.n, self.dim))
         if sim.bodies:
             sim.bodies.rebuild(s, sim.comm, sim.halo)  # compact indices of the new memory order (same reference data)
         sim.bodies.dhgc_k = self.dhgc_k
@@ -471,7 +471,7 @@ class DeviceStepper:
 
     def nbytes(self) -> int:
         """Device memory held by the stepper (particle fields, work arrays, lists, structures)."""
-        arrs = list(self.d.values()) + [self.div, self.acc, self.scr1, self.scr2]
+        arrs = list(self.d.values()) + [self.div, self.scr1, self.scr2]
         if self.vfl is not None:
             arrs.append(self.vfl)
         if self.cnbr is not None:
@@ -613,23 +613,17 @@ class DeviceStepper:
             K.launch(K.k_inner_from_surface, n, d["x"], d["ptype"], d["surface"], start, nbr, n, h, d["inner"])
             if sim.bodies:
                 self._refresh(("inner",), FLUID)
-        K.launch(K.k_fluid_rates, n, d["x"], v, vc, d["vw"], d["rho"], d["p"], mf, d["ptype"], start, nbr, n, h, a_d,
-                 self.gvec, sim.c0, sim.rho0, wcsph.DIFFUSION[fl.diffusion], fl.delta, visc, fl.nu, fl.alpha,
-                 no_slip, d["a"], d["drho"], d["inner"], bool(fl.vem), plates)
         pvem = d["pvem"] if (fl.vem or fl.hpdc) else self.dummy_f
         psi = d["psi"] if (fl.vem or fl.hpdc) else self.dummy_f
-        if fl.vem:
+        if fl.vem:  # as Simulation.fluid_rates: p_VEM and psi on ghosts before the fluid-rates loop
             K.launch(K.k_vem_pressure, n, d["rho"], d["divu"], sim.c0, sim.dt, d["ptype"], n, d["pvem"])
-            self._refresh(("pvem", "psi") if fl.hpdc else ("pvem",), FLUID)
-            K.launch(K.k_vem_acceleration, n, d["x"], d["rho"], mf, d["ptype"], d["pvem"], d["inner"], start, nbr, n,
-                     h, a_d, self.acc)
-            K.launch(K.k_add_fluid, n, d["a"], self.acc, d["ptype"], n)
+        if fl.vem or fl.hpdc:
+            self._refresh(("pvem", "psi") if fl.vem and fl.hpdc else ("pvem",) if fl.vem else ("psi",), FLUID)
+        dc = (bool(fl.vem), bool(fl.hpdc), pvem, psi)
+        K.launch(K.k_fluid_rates, n, d["x"], v, vc, d["vw"], d["rho"], d["p"], mf, d["ptype"], start, nbr, n, h, a_d,
+                 self.gvec, sim.c0, sim.rho0, wcsph.DIFFUSION[fl.diffusion], fl.delta, visc, fl.nu, fl.alpha,
+                 no_slip, d["a"], d["drho"], d["inner"], bool(fl.vem), plates, dc)
         if fl.hpdc:
-            if not fl.vem:
-                self._refresh(("psi",), FLUID)
-            K.launch(K.k_hpdc_acceleration, n, d["x"], d["rho"], mf, d["ptype"], d["psi"], start, nbr, n, h, a_d,
-                     self.acc)
-            K.launch(K.k_add_fluid, n, d["a"], self.acc, d["ptype"], n)
             K.launch(K.k_hpdc_rate, n, d["psi"], self.div, d["p"], d["rho"], d["ptype"], n, sim.c0, fl.hpdc_kp, h,
                      d["dpsi"])
         if sim.bodies:

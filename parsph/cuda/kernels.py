@@ -156,8 +156,9 @@ pressure, density = eos.build(DEVICE_JIT)
 extrapolate_one = walls.build(DEVICE_JIT, w)
 continuity_velocity_one = walls.build_continuity(DEVICE_JIT)
 rigid_one = motion.build(DEVICE_JIT)
-pair_suction, boundary_pair, thin_boundary, fluid_rates_one = wcsph.build(DEVICE_JIT, f)
 div_bodies = divergence.build(DEVICE_JIT, w, f)
+pair_suction, boundary_pair, thin_boundary, fluid_rates_one, fluid_rates_dc_one = wcsph.build(DEVICE_JIT, f,
+                                                                                       div_bodies.vem_hpdc_pair)
 structure_force_one = coupling.build(DEVICE_JIT, f, pair_suction, boundary_pair, thin_boundary)
 stress_one, energy_one = materials.build(DEVICE_JIT)
 hourglass_one, dhgc_one, rs_prepare_one, rs_one = stabilisation.build(DEVICE_JIT, w, f)
@@ -233,12 +234,17 @@ def k_continuity_velocity(v, vw, wn, n, out):
 
 @KERNEL_JIT
 def k_fluid_rates(x, v, vc, vw, rho, p, m, ptype, start, nbr, n, h, a_d, gvec, c0, rho0,
-                  diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
-    """as fluid.wcsph.fluid_rates (``plates``: the tuple (aw, tn, tm, tT, psd, vwsd) of device arrays and the clip mode)"""
+                  diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates, dc):
+    """as fluid.wcsph.fluid_rates (``plates``: the tuple (aw, tn, tm, tT, psd, vwsd) of device arrays
+    and the integer modes; ``dc``: (want_vem, want_hpdc, p_vem, psi), device arrays)"""
     i = cuda.grid(1)
     if i < n and ptype[i] == FLUID:
-        fluid_rates_one(i, x, v, vc, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
-                        diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates)
+        if dc[0] or dc[1]:  # the same for every thread: no divergence
+            fluid_rates_dc_one(i, x, v, vc, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
+                               diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates, dc)
+        else:
+            fluid_rates_one(i, x, v, vc, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
+                            diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates, dc)
 
 
 @KERNEL_JIT
@@ -317,15 +323,6 @@ def k_structure_force(x, v, vw, rho, p, mf, m, ptype, start, nbr, n, h, a_d, c0,
 
 
 @KERNEL_JIT
-def k_add_fluid(a, acc, ptype, n):
-    """a_i += acc_i for fluid rows (Simulation.fluid_rates: ``s.a[fluid] += self._acc[fluid]``)."""
-    i = cuda.grid(1)
-    if i < n and ptype[i] == FLUID:
-        for d in range(a.shape[1]):
-            a[i, d] = a[i, d] + acc[i, d]
-
-
-@KERNEL_JIT
 def k_fluid_velocity(v, vbar, ptype, n, out):
     """The velocity the fluid sees when sub-cycling: v, with vbar on structure rows."""
     i = cuda.grid(1)
@@ -367,8 +364,10 @@ def k_thin_cells(coords, ptype, tT, cmin, ncell, flag, n):
 @KERNEL_JIT
 def k_cull(x, gid, ptype, tT, tn, tm, start, nbr, n, r2max, r2tan, coords, order, cell_start, cmin, ncell, cflag,
            cstart, out, fill, cap):
-    """as fsi.thin._cull_count_or_fill, with the candidates in a local array of min(cap, CULL_CAP)
-    (cap < CULL_CAP only to test the search-again branch)."""
+    """One row of fsi.thin.cull (count pass: fill = False; fill pass: fill = True), with the
+    candidates in a local array of min(cap, CULL_CAP) (cap < CULL_CAP only to test the
+    search-again branch). Unlike the CPU's fill, the fill pass decides the pairs again: a byte per
+    list entry would cost a quarter of the list's memory."""
     i = cuda.grid(1)
     if i < n:
         buf = cuda.local.array(CULL_CAP, int64)
@@ -378,7 +377,7 @@ def k_cull(x, gid, ptype, tT, tn, tm, start, nbr, n, r2max, r2tan, coords, order
             nk = thin_candidates(i, -1, x, gid, ptype, tT, tn, tm, coords, order, cell_start, cmin, ncell, cflag, r2max,
                                  r2tan, buf, c)
         cull_row(i, nk, buf, c, x, gid, ptype, tT, tn, tm, start, nbr, r2max, r2tan, coords, order, cell_start, cmin,
-                 ncell, cflag, cstart, out, fill)
+                 ncell, cflag, cstart, out, fill, out, -1)
 
 
 # ------------------------------------------------------------------ structures (pairs.py passes)

@@ -111,6 +111,7 @@ class Bodies(NamedTuple):
     hpdc_acceleration: object
     velocity_position_divergence: object
     vem_hpdc_acceleration: object
+    vem_hpdc_pair: object
 
 
 def build(jit, w_kernel, f_kernel):
@@ -205,6 +206,23 @@ def build(jit, w_kernel, f_kernel):
         out[i] = -c_h * c_h * div[i] - psi[i] * rate
 
     @jit
+    def vem_hpdc_pair(j, fluid, fij, mj, rhoj, p_vem, pi, sgn, psi, psii, want_vem, want_hpdc):
+        """The pair (i, j) coefficients (c_VEM, c_HPDC) of the wanted accelerations, each times r_ij:
+        a_i^VEM = -(1/rho_i) sum_j c_VEM r_ij, c_VEM = F(p_i, p_j) F_ij m_j/rho_j (F = p_j + sgn p_i,
+        boundary p_j = p_i); a_i^HPDC = sum_j c_HPDC r_ij, c_HPDC = -m_j (psi_i + psi_j)/rho_j F_ij
+        (psi_j = 0 on boundary j). ``fluid``: j is a fluid particle. One source for the loop below
+        and the fluid-rates loop (fluid.wcsph), which sums them too."""
+        ce = 0.0
+        ch = 0.0
+        if want_vem:
+            pj = p_vem[j] if fluid else pi
+            ce = (pj + sgn * pi) * fij * (mj / rhoj)
+        if want_hpdc:
+            s = psii + psi[j] if fluid else psii
+            ch = -mj * s / rhoj * fij
+        return ce, ch
+
+    @jit
     def vem_hpdc_acceleration_one(i, x, rho, m, ptype, p_vem, inner, psi, start, nbr, h, a_d, want_vem, want_hpdc,
                                   out_vem, out_hpdc):
         """One loop for the wanted ones of
@@ -233,19 +251,16 @@ def build(jit, w_kernel, f_kernel):
             if r2 >= r2max:
                 continue
             fij = f_kernel(np.sqrt(r2), h, a_d)
-            fluid = ptype[j] == FLUID
+            ce, ch = vem_hpdc_pair(j, ptype[j] == FLUID, fij, m[j], rho[j], p_vem, pi, sgn, psi, psii, want_vem,
+                                   want_hpdc)
             if want_vem:
-                pj = p_vem[j] if fluid else pi
-                coef = (pj + sgn * pi) * fij * (m[j] / rho[j])
-                ax += coef * dx
-                ay += coef * dy
-                az += coef * dz
+                ax += ce * dx
+                ay += ce * dy
+                az += ce * dz
             if want_hpdc:
-                s = psii + psi[j] if fluid else psii
-                coef = -m[j] * s / rho[j] * fij
-                bx += coef * dx
-                by += coef * dy
-                bz += coef * dz
+                bx += ch * dx
+                by += ch * dy
+                bz += ch * dz
         if want_vem:
             ri = 1.0 / rho[i]
             out_vem[i, 0] = -ri * ax
@@ -271,7 +286,7 @@ def build(jit, w_kernel, f_kernel):
 
     return Bodies(velocity_divergence_one, position_divergence_one, inner_from_surface_one,
                   vem_pressure_one, vem_acceleration_one, hpdc_rate_one, hpdc_acceleration_one,
-                  velocity_position_divergence_one, vem_hpdc_acceleration_one)
+                  velocity_position_divergence_one, vem_hpdc_acceleration_one, vem_hpdc_pair)
 
 
 _b = build(CPU_JIT, smoothing.w, smoothing.f)
@@ -284,6 +299,7 @@ _hpdc_rate_one = _b.hpdc_rate
 _hpdc_acceleration_one = _b.hpdc_acceleration
 _velocity_position_divergence_one = _b.velocity_position_divergence
 _vem_hpdc_acceleration_one = _b.vem_hpdc_acceleration
+_vem_hpdc_pair = _b.vem_hpdc_pair
 
 
 # ------------------------------------------------------------------------------- drivers

@@ -32,6 +32,14 @@ fluid.divergence.inner_set) with p_i < 0 the pair uses p_j - p_i in place of p_i
 (``tic``), which removes the tensile instability of the symmetric form inside the fluid; boundary
 pairs (walls, structures) use the same switched p_i.
 
+Divergence control (``dc``): the VEM and HPDC accelerations of fluid.divergence (formulas in its
+docstring) are summed in this same neighbour loop, with the products and order of
+``divergence.vem_hpdc_acceleration_one``, and added after the momentum sum as
+a_i = ((sum + g) + a_i^VEM) + a_i^HPDC, so the fused result is bit for bit the separate kernels'
+(tested). Why: each neighbour loop costs about as much as the whole fluid-rates loop whatever it
+computes; p^VEM (from the previous step's divergence), psi and the inner flags are all known
+before this loop.
+
 Boundary particles (walls and structures) enter through one pair function, ``boundary_pair``,
 which the FSI coupling also evaluates (parsph.fsi.coupling), so the fluid-structure forces are
 equal and opposite pair by pair.
@@ -148,6 +156,7 @@ import numba
 import numpy as np
 
 from parsph.backend import CPU_JIT, PARALLEL_JIT
+from parsph.fluid import divergence
 from parsph.particles.fields import FLUID, SOLID, WALL
 from parsph.sph import smoothing
 
@@ -155,7 +164,7 @@ DIFFUSION = {"none": 0, "molteni": 1, "fourtakas": 2}
 VISCOSITY = {"none": 0, "laminar": 1, "artificial": 2}
 
 
-def build(jit, f_kernel):
+def build(jit, f_kernel, vem_hpdc_pair):
     from parsph.boundary.walls import build_pressure_floor  # the clip rule the walls use
 
     pressure_floor = build_pressure_floor(jit)
@@ -276,135 +285,201 @@ def build(jit, f_kernel):
             az += kk * dz
         return ax, ay, az, dri
 
-    @jit
-    def fluid_rates_one(i, x, v, vc, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
-                        diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
-        # plates = (aw, tn, tm, tT, psd, vwsd, clip_mode, suction, contact_r, contact_k, wall_contact_r,
-        # wall_contact_k): one tuple, because a call with more than 30 arguments compiles to
-        # CALL_FUNCTION_EX, which Numba cannot inline
-        tT = plates[3]  # the plate thickness marks thin-plate particles (thin_boundary reads the rest)
-        suction_mode = plates[7]
-        wall_r = plates[10]
-        wall_k = plates[11]
-        # Vectors are carried as three scalars (z = 0 in 2D): LLVM keeps them in registers,
-        # which it cannot do for a[i, d] (a may alias x or v). The dim test is loop invariant.
-        three = x.shape[1] == 3
-        eta2 = 0.01 * h * h
-        r2max = 4.0 * h * h
-        hc2 = rho0 / (c0 * c0)
-        g0 = gvec[0]
-        g1 = gvec[1]
-        g2 = gvec[2] if three else 0.0
-        xi0 = x[i, 0]
-        xi1 = x[i, 1]
-        xi2 = x[i, 2] if three else 0.0
-        vi0 = v[i, 0]
-        vi1 = v[i, 1]
-        vi2 = v[i, 2] if three else 0.0
-        rhoi = rho[i]
-        pi = p[i]
-        if tic and pi < 0.0 and inner[i] != 0:
-            pi = -pi  # the F switch (VEM, Khayyer et al. 2023): p_j - p_i for inner particles under tension
-        dri = 0.0
-        diff = 0.0
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            dx = xi0 - x[j, 0]
-            dy = xi1 - x[j, 1]
-            dz = (xi2 - x[j, 2]) if three else 0.0
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= r2max:
-                continue
-            fij = f_kernel(np.sqrt(r2), h, a_d)
-            rhoj = rho[j]
-            mj = m[j]
-            vj = mj / rhoj
-            jfluid = ptype[j] == FLUID
-            du0 = vi0 - v[j, 0]
-            du1 = vi1 - v[j, 1]
-            du2 = (vi2 - v[j, 2]) if three else 0.0
-            udr = du0 * dx + du1 * dy + du2 * dz
-            if not jfluid and tT[j] > 0.0:
-                t0, t1, t2, dt = thin_boundary(xi0, xi1, xi2, vi0, vi1, vi2, v, j, dx, dy, dz, three, rhoi, pi, mj,
-                                               h, a_d, c0, rho0, gvec, eta2, viscosity, nu, alpha_av, no_slip, plates)
-                ax += t0
-                ay += t1
-                az += t2
-                dri += dt
-                continue
-            if jfluid:
-                dri += udr * fij * vj
+    def make_rates(with_dc):
+        """The fluid-rates body; with_dc (a constant of the compiled code): with the VEM and HPDC
+        sums of ``dc``. Two variants, so that the plain model keeps its loop as it was (the
+        divergence-control accumulators cost it about 5 % in 2D when they were only switched off
+        at run time)."""
+
+        @jit
+        def fluid_rates_one(i, x, v, vc, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
+                            diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates, dc):
+            # plates = (aw, tn, tm, tT, psd, vwsd, clip_mode, suction, contact_r, contact_k, wall_contact_r,
+            # wall_contact_k): one tuple, because a call with more than 30 arguments compiles to
+            # CALL_FUNCTION_EX, which Numba cannot inline. dc = (want_vem, want_hpdc, p_vem, psi): the
+            # divergence-control accelerations summed in this loop (module docstring)
+            p_vem = dc[2]
+            psi_h = dc[3]
+            if with_dc:
+                want_vem = dc[0]
+                want_hpdc = dc[1]
             else:
-                # continuity with the boundary's continuity velocity vc_j (v_j, or at a tank face
-                # its normal part from the ghost velocity: boundary.walls), in the products and
-                # order of fluid.divergence; the artificial viscosity keeps the wall's own v_j
-                uc0 = vi0 - vc[j, 0]
-                uc1 = vi1 - vc[j, 1]
-                uc2 = (vi2 - vc[j, 2]) if three else 0.0
-                dri += (uc0 * dx + uc1 * dy + uc2 * dz) * fij * vj
-                # walls and structures: the wall's ghost velocity (Adami no-slip) replaces v_j
-                w0 = vi0 - vw[j, 0]
-                w1 = vi1 - vw[j, 1]
-                w2 = (vi2 - vw[j, 2]) if three else 0.0
-                t0, t1, t2 = boundary_pair(dx, dy, dz, r2, fij, w0, w1, w2, udr, rhoi, rhoj, pi, p[j], mj, h,
-                                           c0, eta2, viscosity, nu, alpha_av, no_slip,
-                                           pair_suction(suction_mode, ptype[j] == SOLID))
-                if wall_k > 0.0 and ptype[j] == WALL:
-                    kk = contact(r2, wall_r, wall_k, c0)  # walls: no reaction to give
-                    t0 += kk * dx
-                    t1 += kk * dy
-                    t2 += kk * dz
-                ax += t0
-                ay += t1
-                az += t2
-                continue
-            if diffusion != 0:
-                psi = rhoj - rhoi
-                if diffusion == 2:
-                    psi += hc2 * (g0 * dx + g1 * dy + g2 * dz)
-                diff += psi * fij * vj
-            # pressure, and the artificial viscosity which shares its direction r_ij
-            coef = -mj * (pi + p[j]) / (rhoi * rhoj)
-            if viscosity == 2 and udr < 0.0:
-                coef += mj * alpha_av * c0 * h * udr / ((r2 + eta2) * 0.5 * (rhoi + rhoj))
-            coef *= fij
-            ax += coef * dx
-            ay += coef * dy
-            az += coef * dz
-            if viscosity == 1:
-                cv = mj * 4.0 * nu * fij * r2 / ((rhoi + rhoj) * (r2 + eta2))
-                ax += cv * du0
-                ay += cv * du1
-                az += cv * du2
-        a[i, 0] = ax + g0
-        a[i, 1] = ay + g1
-        if three:
-            a[i, 2] = az + g2
-        drho[i] = rhoi * dri - 2.0 * delta * h * c0 * diff
+                want_vem = False
+                want_hpdc = False
+            tT = plates[3]  # the plate thickness marks thin-plate particles (thin_boundary reads the rest)
+            suction_mode = plates[7]
+            wall_r = plates[10]
+            wall_k = plates[11]
+            # Vectors are carried as three scalars (z = 0 in 2D): LLVM keeps them in registers,
+            # which it cannot do for a[i, d] (a may alias x or v). The dim test is loop invariant.
+            three = x.shape[1] == 3
+            eta2 = 0.01 * h * h
+            r2max = 4.0 * h * h
+            hc2 = rho0 / (c0 * c0)
+            g0 = gvec[0]
+            g1 = gvec[1]
+            g2 = gvec[2] if three else 0.0
+            xi0 = x[i, 0]
+            xi1 = x[i, 1]
+            xi2 = x[i, 2] if three else 0.0
+            vi0 = v[i, 0]
+            vi1 = v[i, 1]
+            vi2 = v[i, 2] if three else 0.0
+            rhoi = rho[i]
+            pi = p[i]
+            if tic and pi < 0.0 and inner[i] != 0:
+                pi = -pi  # the F switch (VEM, Khayyer et al. 2023): p_j - p_i for inner particles under tension
+            pvi = p_vem[i] if want_vem else 0.0
+            sgn = -1.0 if (pvi < 0.0 and inner[i] != 0) else 1.0  # VEM's F = p_j + sgn p_i
+            psii = psi_h[i] if want_hpdc else 0.0
+            dri = 0.0
+            diff = 0.0
+            ax = 0.0
+            ay = 0.0
+            az = 0.0
+            ex = 0.0  # a^VEM sum
+            ey = 0.0
+            ez = 0.0
+            hx = 0.0  # a^HPDC sum
+            hy = 0.0
+            hz = 0.0
+            for k in range(start[i], start[i + 1]):
+                j = nbr[k]
+                dx = xi0 - x[j, 0]
+                dy = xi1 - x[j, 1]
+                dz = (xi2 - x[j, 2]) if three else 0.0
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 >= r2max:
+                    continue
+                fij = f_kernel(np.sqrt(r2), h, a_d)
+                rhoj = rho[j]
+                mj = m[j]
+                vj = mj / rhoj
+                jfluid = ptype[j] == FLUID
+                du0 = vi0 - v[j, 0]
+                du1 = vi1 - v[j, 1]
+                du2 = (vi2 - v[j, 2]) if three else 0.0
+                udr = du0 * dx + du1 * dy + du2 * dz
+                # VEM and HPDC (fluid.divergence.vem_hpdc_acceleration_one, the same products in the
+                # same order): every neighbour within 2h, thin-plate particles as plain boundary ones
+                if want_vem or want_hpdc:
+                    ce, ch = vem_hpdc_pair(j, jfluid, fij, mj, rhoj, p_vem, pvi, sgn, psi_h, psii, want_vem, want_hpdc)
+                    ex += ce * dx
+                    ey += ce * dy
+                    ez += ce * dz
+                    hx += ch * dx
+                    hy += ch * dy
+                    hz += ch * dz
+                if not jfluid and tT[j] > 0.0:
+                    t0, t1, t2, dt = thin_boundary(xi0, xi1, xi2, vi0, vi1, vi2, v, j, dx, dy, dz, three, rhoi, pi, mj,
+                                                   h, a_d, c0, rho0, gvec, eta2, viscosity, nu, alpha_av, no_slip,
+                                                   plates)
+                    ax += t0
+                    ay += t1
+                    az += t2
+                    dri += dt
+                    continue
+                if jfluid:
+                    dri += udr * fij * vj
+                else:
+                    # continuity with the boundary's continuity velocity vc_j (v_j, or at a tank face
+                    # its normal part from the ghost velocity: boundary.walls), in the products and
+                    # order of fluid.divergence; the artificial viscosity keeps the wall's own v_j
+                    uc0 = vi0 - vc[j, 0]
+                    uc1 = vi1 - vc[j, 1]
+                    uc2 = (vi2 - vc[j, 2]) if three else 0.0
+                    dri += (uc0 * dx + uc1 * dy + uc2 * dz) * fij * vj
+                    # walls and structures: the wall's ghost velocity (Adami no-slip) replaces v_j
+                    w0 = vi0 - vw[j, 0]
+                    w1 = vi1 - vw[j, 1]
+                    w2 = (vi2 - vw[j, 2]) if three else 0.0
+                    t0, t1, t2 = boundary_pair(dx, dy, dz, r2, fij, w0, w1, w2, udr, rhoi, rhoj, pi, p[j], mj, h,
+                                               c0, eta2, viscosity, nu, alpha_av, no_slip,
+                                               pair_suction(suction_mode, ptype[j] == SOLID))
+                    if wall_k > 0.0 and ptype[j] == WALL:
+                        kk = contact(r2, wall_r, wall_k, c0)  # walls: no reaction to give
+                        t0 += kk * dx
+                        t1 += kk * dy
+                        t2 += kk * dz
+                    ax += t0
+                    ay += t1
+                    az += t2
+                    continue
+                if diffusion != 0:
+                    psi = rhoj - rhoi
+                    if diffusion == 2:
+                        psi += hc2 * (g0 * dx + g1 * dy + g2 * dz)
+                    diff += psi * fij * vj
+                # pressure, and the artificial viscosity which shares its direction r_ij
+                coef = -mj * (pi + p[j]) / (rhoi * rhoj)
+                if viscosity == 2 and udr < 0.0:
+                    coef += mj * alpha_av * c0 * h * udr / ((r2 + eta2) * 0.5 * (rhoi + rhoj))
+                coef *= fij
+                ax += coef * dx
+                ay += coef * dy
+                az += coef * dz
+                if viscosity == 1:
+                    cv = mj * 4.0 * nu * fij * r2 / ((rhoi + rhoj) * (r2 + eta2))
+                    ax += cv * du0
+                    ay += cv * du1
+                    az += cv * du2
+            a0 = ax + g0
+            a1 = ay + g1
+            a2 = az + g2
+            if want_vem:  # added as the separate kernels' a^VEM, then a^HPDC, were: the same bits
+                ri = 1.0 / rhoi
+                a0 += -ri * ex
+                a1 += -ri * ey
+                a2 += -ri * ez
+            if want_hpdc:
+                a0 += hx
+                a1 += hy
+                a2 += hz
+            a[i, 0] = a0
+            a[i, 1] = a1
+            if three:
+                a[i, 2] = a2
+            drho[i] = rhoi * dri - 2.0 * delta * h * c0 * diff
 
-    return pair_suction, boundary_pair, thin_boundary, fluid_rates_one
+        return fluid_rates_one
+
+    fluid_rates_one = make_rates(False)
+    fluid_rates_dc_one = make_rates(True)
+
+    return pair_suction, boundary_pair, thin_boundary, fluid_rates_one, fluid_rates_dc_one
 
 
-_pair_suction, _boundary_pair, _thin_boundary, _fluid_rates_one = build(CPU_JIT, smoothing.f)
+_pair_suction, _boundary_pair, _thin_boundary, _fluid_rates_one, _fluid_rates_dc_one = build(
+    CPU_JIT, smoothing.f, divergence._vem_hpdc_pair)
 
 
 @PARALLEL_JIT
 def fluid_rates(x, v, vc, vw, rho, p, m, ptype, start, nbr, n, h, a_d, gvec, c0, rho0,
-                diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates):
+                diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates, dc):
     """a_i and drho_i/dt of every owned fluid particle (module docstring). ``vc``: the velocity of
     boundary particles in the continuity sum (boundary.walls.continuity_velocity; ``v`` itself
     where no tank face mirrors its normal velocity). ``plates``: the tuple
     (aw, tn, tm, tT, psd, vwsd, clip_mode, suction, contact_r, contact_k, wall_contact_r,
     wall_contact_k) of the thin-plate data, the wall pressure clip mode (boundary.walls.CLIP_MODES),
     the suction mode of boundary pairs (boundary.walls.SUCTION) and the contact forces of thin
-    plates and walls (Simulation.plates); ``no_thin_plates`` when there are no thin plates."""
-    for i in numba.prange(n):
-        if ptype[i] == FLUID:
-            _fluid_rates_one(i, x, v, vc, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
-                             diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates)
+    plates and walls (Simulation.plates); ``no_thin_plates`` when there are no thin plates.
+    ``dc``: (want_vem, want_hpdc, p_vem, psi), the divergence-control accelerations added to a_i
+    from the same neighbour loop (fluid.divergence: p_vem and psi valid on ghosts; inner the
+    Omega_IN flags); ``NO_DIVERGENCE_CONTROL`` for neither."""
+    if dc[0] or dc[1]:
+        for i in numba.prange(n):
+            if ptype[i] == FLUID:
+                _fluid_rates_dc_one(i, x, v, vc, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
+                                    diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates, dc)
+    else:
+        for i in numba.prange(n):
+            if ptype[i] == FLUID:
+                _fluid_rates_one(i, x, v, vc, vw, rho, p, m, ptype, start, nbr, h, a_d, gvec, c0, rho0,
+                                 diffusion, delta, viscosity, nu, alpha_av, no_slip, a, drho, inner, tic, plates, dc)
+
+
+NO_DIVERGENCE_CONTROL = (False, False, np.zeros(1), np.zeros(1))
+"""The ``dc`` argument of ``fluid_rates`` without VEM and HPDC (the arrays are not read)."""
 
 
 def no_thin_plates(n: int, dim: int, clip_mode: int = 1, suction: int = 2, wall_contact: tuple = (0.0, 0.0)) -> tuple:

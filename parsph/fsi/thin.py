@@ -40,6 +40,7 @@ and the copies make the tip look up to 2h thick to fluid flowing over it; the di
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -189,10 +190,8 @@ def build(jit, cell_key):
         """The linear key of thin-plate particle k's cell in the rank's window; -1 off thin plates."""
         if not is_thin(ptype, tT, k):
             return -1
-        key = 0
-        for d in range(coords.shape[1] - 1, -1, -1):
-            key = key * ncell[d] + (coords[k, d] - cmin[d])
-        return key
+        three = coords.shape[1] == 3
+        return cell_key(coords, k, 13 if three else 4, cmin, ncell, three)  # offset (0, 0[, 0]): its own cell
 
     @jit
     def candidates(i, j, x, gid, ptype, tT, tn, tm, coords, order, cell_start, cmin, ncell, cflag, r2max, r2tan, buf,
@@ -238,27 +237,36 @@ def build(jit, cell_key):
 
     @jit
     def cull_row(i, nk, buf, cap, x, gid, ptype, tT, tn, tm, start, nbr, r2max, r2tan, coords, order, cell_start,
-                 cmin, ncell, cflag, cstart, out, fill):
+                 cmin, ncell, cflag, cstart, out, fill, keep, koff):
         """Row i of the culled list: its neighbours j, in list order, less the non-thin j within 2h
         whose pair crosses a candidate's patch; counted (fill = False, into cstart[i + 1]) or
         written from out[cstart[i]] on (fill = True). nk, buf, cap: i's candidates (``candidates``;
-        nk = 0 for a thin-plate particle, whose pairs are all kept)."""
+        nk = 0 for a thin-plate particle, whose pairs are all kept). With koff >= 0 the count also
+        records each entry's decision, keep[koff + q - start[i]] = 1 (kept) or 0, so that a fill
+        can copy the kept entries without testing again (the CPU's ``cull``; the device has no
+        memory to spare for a byte per list entry and tests again: koff = -1)."""
         base = cstart[i] if fill else 0
+        record = koff >= 0 and not fill
         if nk == 0:  # most rows: nothing to cull, the row as it is
             if fill:
                 for q in range(start[i], start[i + 1]):
                     out[base + q - start[i]] = nbr[q]
             else:
                 cstart[i + 1] = start[i + 1] - start[i]
+                if record:
+                    for q in range(start[i], start[i + 1]):
+                        keep[koff + q - start[i]] = 1
             return
         cnt = 0
         for q in range(start[i], start[i + 1]):
             j = nbr[q]
-            keep = True
+            kept = True
             if not is_thin(ptype, tT, j) and dist2(x, i, j) < r2max:
-                keep = not culled(i, j, nk, buf, cap, x, gid, ptype, tT, tn, tm, r2max, r2tan, coords, order,
+                kept = not culled(i, j, nk, buf, cap, x, gid, ptype, tT, tn, tm, r2max, r2tan, coords, order,
                                   cell_start, cmin, ncell, cflag)
-            if keep:
+            if record:
+                keep[koff + q - start[i]] = 1 if kept else 0
+            if kept:
                 if fill:
                     out[base + cnt] = j
                 cnt += 1
@@ -292,11 +300,29 @@ def _thin_cells(coords, ptype, tT, cmin, ncell, ntot):
 
 
 @PARALLEL_JIT
-def _cull_count_or_fill(x, gid, ptype, tT, tn, tm, start, nbr, n, r2max, r2tan, coords, order, cell_start, cmin,
-                        ncell, cflag, cstart, out, fill):
+def _near_rows(xb, gid, ptype, tT, tn, tm, n, r2list, r2tan, coords, order, cell_start, cmin, ncell, cflag):
+    """1 for every owned non-thin row with a thin-plate particle within r_list at the build
+    positions xb (cull_plan), else 0."""
+    near = np.zeros(n, np.int8)
     empty = np.empty(0, np.int64)
     for ii in numba.prange(n):
-        i = np.int64(ii)  # the prange index may be unsigned: int64 + uint64 would unify to float64
+        i = np.int64(ii)
+        if not _is_thin(ptype, tT, i):
+            if _candidates(i, -1, xb, gid, ptype, tT, tn, tm, coords, order, cell_start, cmin, ncell, cflag, r2list,
+                           r2tan, empty, 0) > 0:
+                near[i] = 1
+    return near
+
+
+@PARALLEL_JIT
+def _cull_count(x, gid, ptype, tT, tn, tm, start, nbr, rows, roff, r2max, r2tan, coords, order, cell_start, cmin,
+                ncell, cflag, cstart, keep):
+    """The count pass of the rows ``rows`` (cull_row with its decisions recorded in keep, row r's
+    entries from roff[r] on)."""
+    empty = np.empty(0, np.int64)
+    dummy = np.empty(0, nbr.dtype)
+    for r in numba.prange(rows.shape[0]):
+        i = rows[r]
         nk = 0
         cand = empty
         if not _is_thin(ptype, tT, i):
@@ -307,7 +333,26 @@ def _cull_count_or_fill(x, gid, ptype, tT, tn, tm, start, nbr, n, r2max, r2tan, 
                 _candidates(i, -1, x, gid, ptype, tT, tn, tm, coords, order, cell_start, cmin, ncell, cflag, r2max,
                             r2tan, cand, nk)
         _cull_row(i, nk, cand, nk, x, gid, ptype, tT, tn, tm, start, nbr, r2max, r2tan, coords, order, cell_start,
-                  cmin, ncell, cflag, cstart, out, fill)
+                  cmin, ncell, cflag, cstart, dummy, False, keep, roff[r])
+
+
+@PARALLEL_JIT
+def _cull_fill(start, nbr, n, rowpos, roff, keep, cstart, out):
+    """The fill pass: row i copied as it is (rowpos[i] < 0) or its kept entries (keep from
+    roff[rowpos[i]] on), from out[cstart[i]] on."""
+    for i in numba.prange(n):
+        base = cstart[i]
+        r = rowpos[i]
+        if r < 0:
+            for q in range(start[i], start[i + 1]):
+                out[base + q - start[i]] = nbr[q]
+        else:
+            ko = roff[r] - start[i]
+            cnt = 0
+            for q in range(start[i], start[i + 1]):
+                if keep[ko + q] != 0:
+                    out[base + cnt] = nbr[q]
+                    cnt += 1
 
 
 def cull_radii(h: float, dp: float, dim: int) -> tuple[float, float]:
@@ -316,19 +361,57 @@ def cull_radii(h: float, dp: float, dim: int) -> tuple[float, float]:
     return 4.0 * h * h, R * R
 
 
-def cull(x, gid, ptype, tT, tn, tm, start, nbr, n: int, h: float, dp: float, cells):
-    """The neighbour list (start, nbr) without the pairs that cross a thin plate (module docstring).
-    ``cells``: the cell list of the last neighbour build (parsph.sph.cells.CellList). Returns a
-    new CSR (cstart, cnbr); the order of the kept neighbours is unchanged."""
-    r2max, r2tan = cull_radii(h, dp, x.shape[1])
+class CullPlan(NamedTuple):
+    """What ``cull`` can compute once per neighbour build instead of at every rate evaluation."""
+    cflag: np.ndarray
+    """int8 per cell of the build's cell list: 1 where a cell holds a thin-plate particle."""
+    rows: np.ndarray
+    """int64: the owned rows with a thin-plate particle within r_list at the build (ascending)."""
+
+
+def cull_plan(xb, gid, ptype, tT, n: int, h: float, dp: float, cells) -> CullPlan:
+    """The CullPlan of a neighbour build (positions ``xb``, ``cells`` its cell list, whose cell size
+    is r_list). Until the next build every thin-plate particle within 2h of x_i is one that was
+    within r_list of xb_i (the skin rule of parsph.sph.neighbours: each moved less than half the
+    margin), so only the rows marked near can have candidates: the others, most of the list, are
+    copied as they are. Measured on the 3D dam break's coarse tier (dp = 0.02, 19 456 particles,
+    970 rows near the plate at t = 0.18 s, 1 thread): 8.9 ms per rate evaluation before (most of
+    it the 27-cell search of every row, twice), 2.6 ms with the plan and the recorded decisions,
+    plus 3.2 ms for the plan at each build (every 4-5 steps there)."""
     ntot = int(np.prod(cells.ncell))
     cflag = _thin_cells(cells.coords, ptype, tT, cells.cmin, cells.ncell, ntot)
+    _, r2tan = cull_radii(h, dp, xb.shape[1])
+    nowhere = np.zeros((1, xb.shape[1]))  # tn, tm: not read by the candidate count
+    near = _near_rows(xb, gid, ptype, tT, nowhere, nowhere, n, cells.cs * cells.cs, r2tan, cells.coords, cells.order,
+                      cells.cell_start, cells.cmin, cells.ncell, cflag)
+    return CullPlan(cflag, np.flatnonzero(near).astype(np.int64))
+
+
+def cull(x, gid, ptype, tT, tn, tm, start, nbr, n: int, h: float, dp: float, cells, plan: CullPlan | None = None):
+    """The neighbour list (start, nbr) without the pairs that cross a thin plate (module docstring).
+    ``cells``: the cell list of the last neighbour build (parsph.sph.cells.CellList); ``plan``: that
+    build's ``cull_plan`` (without it every row is searched: the same result, slower). Returns a
+    new CSR (cstart, cnbr); the order of the kept neighbours is unchanged.
+
+    Two passes: the rows that can lose pairs are decided (one byte per entry of theirs), then every
+    row is copied, whole or its kept entries."""
+    r2max, r2tan = cull_radii(h, dp, x.shape[1])
+    if plan is None:
+        ntot = int(np.prod(cells.ncell))
+        flags = _thin_cells(cells.coords, ptype, tT, cells.cmin, cells.ncell, ntot)
+        plan = CullPlan(flags, np.arange(n, dtype=np.int64))
+    rows = plan.rows
+    lengths = start[rows + 1] - start[rows]
+    roff = np.zeros(len(rows) + 1, np.int64)
+    np.cumsum(lengths, out=roff[1:])
+    keep = np.empty(roff[-1], np.int8)
     cstart = np.zeros(n + 1, dtype=np.int64)
-    dummy = np.empty(0, dtype=nbr.dtype)
-    args = (x, gid, ptype, tT, tn, tm, start, nbr, n, r2max, r2tan, cells.coords, cells.order, cells.cell_start,
-            cells.cmin, cells.ncell, cflag, cstart)
-    _cull_count_or_fill(*args, dummy, False)
+    cstart[1:] = start[1:n + 1] - start[:n]
+    _cull_count(x, gid, ptype, tT, tn, tm, start, nbr, rows, roff, r2max, r2tan, cells.coords, cells.order,
+                cells.cell_start, cells.cmin, cells.ncell, plan.cflag, cstart, keep)
     np.cumsum(cstart, out=cstart)
+    rowpos = np.full(n, -1, np.int64)
+    rowpos[rows] = np.arange(len(rows))
     out = np.empty(cstart[-1], dtype=nbr.dtype)
-    _cull_count_or_fill(*args, out, True)
+    _cull_fill(start, nbr, n, rowpos, roff, keep, cstart, out)
     return cstart, out

@@ -1533,6 +1533,108 @@ def extremum_sign(run: Run, p: dict, *, series: bool = False) -> Result:
     return Result(value, want, passed, detail, s)
 
 
+def _fraction(v):
+    v = _number(v)
+    if not 0.0 < v <= 1.0:
+        raise ValueError(f"expected a fraction in (0, 1], got {v!r}")
+    return v
+
+
+def _turning_points(t: np.ndarray, s: np.ndarray, band: float) -> list[tuple[float, float]]:
+    """Turning points of ``s`` after its first row, which is taken as a crest (the signal leaves
+    it downward): a trough (crest) counts once s has risen (fallen) by at least ``band`` from the
+    running minimum (maximum) since the last turning point; returns (time, value) of each."""
+    out = []
+    down = True
+    ext, t_ext = float(s[0]), float(t[0])
+    for k in range(1, s.size):
+        v = float(s[k])
+        if down:
+            if v < ext:
+                ext, t_ext = v, float(t[k])
+            elif v >= ext + band:
+                out.append((t_ext, ext))
+                down, ext, t_ext = False, v, float(t[k])
+        else:
+            if v > ext:
+                ext, t_ext = v, float(t[k])
+            elif v <= ext - band:
+                out.append((t_ext, ext))
+                down, ext, t_ext = True, v, float(t[k])
+    return out
+
+
+@criterion("recovery", column=(_REQUIRED, _string), window=(_REQUIRED, _window), sign=(_REQUIRED, _sign),
+           recover=(0.3, _fraction), swing=(0.1, _fraction), turns=(2, _count), displacement=(True, _bool))
+def recovery(run: Run, p: dict, *, series: bool = False) -> Result:
+    """The excursion of a column recovers after its peak and oscillates afterwards (VALIDATION.md
+    case 5: the plate recovers and oscillates after the first impact).
+
+    ``s = sign * d``, with ``d`` as in extremum_sign (``q - q(first row)`` by default). The peak:
+    the largest s over the rows with ``t0 <= time <= t1`` (``window``), s_p at t_p; it must be
+    positive. Then, over every row after t_p (to the end of the run):
+      * recovery ``r = (s_p - min s) / s_p``, the fraction of the peak excursion given back;
+      * turning points: the troughs and crests of s after the peak that the signal leaves again
+        by at least ``swing`` s_p (a hysteresis: jitter smaller than that is no oscillation).
+    Value ``[r, number of turning points]``, target ``[recover, turns]``. Passed if
+    ``r >= recover`` and there are at least ``turns`` turning points (2: the plate springs back
+    and swings forward again). A run that ends before that fails, saying so; a non-finite s
+    after the window's start fails too.
+
+    Parameters:
+      column        diagnostics column (required), e.g. tip_x
+      window        [t0, t1] [s] in which the peak is sought (required), e.g. [0.12, 0.4]
+      sign          +1 or -1: the direction of the peak excursion (required)
+      recover       fraction of the peak that must be given back (default 0.3)
+      swing         hysteresis of the turning points, as a fraction of the peak (default 0.1)
+      turns         turning points required after the peak (default 2)
+      displacement  true (default): use q - q(first row); false: q itself
+    Series (plot): s against time, the peak and the turning points.
+    """
+    col, want = p["column"], p["sign"]
+    t0, t1 = p["window"]
+    t, y, label = _signal(run, col, p["displacement"])
+    _increasing(run, t)
+    sv = want * y
+    slabel = label if want == 1 else f"-({label})"
+    target = [p["recover"], p["turns"]]
+    s = None
+    if series:
+        s = Series(title=f"recovery of {slabel} after its peak in {t0:g}..{t1:g} s", xlabel="time [s]", ylabel=slabel,
+                   lines=[Line(slabel, t, sv)], hlines=[(0.0, "0")])
+    sel = np.flatnonzero((t >= t0) & (t <= t1))
+    if sel.size == 0:
+        return Result(None, target, False, f"{col}: no diagnostics row in t = {t0:.6g}..{t1:.6g} s "
+                                           f"(rows cover t = {t[0]:.6g}..{t[-1]:.6g} s)", s)
+    after0 = int(sel[0])
+    if not np.all(np.isfinite(sv[after0:])):
+        return Result(None, target, False, f"{slabel}: {_first_bad(t[after0:], sv[after0:])} after t = {t0:.6g} s", s)
+    kp = int(sel[np.argmax(sv[sel])])
+    sp = float(sv[kp])
+    if sp <= 0.0:
+        return Result(None, target, False, f"{slabel} has no positive peak in t = {t0:.6g}..{t1:.6g} s "
+                                           f"(largest {sp:.6g} at t = {t[kp]:.6g} s)", s)
+    rest_t, rest = t[kp:], sv[kp:]
+    if rest.size < 2:
+        return Result([0.0, 0], target, False, f"the peak {slabel} = {sp:.6g} at t = {t[kp]:.6g} s is the last "
+                                               "row: the run ends before any recovery", s)
+    kmin = int(np.argmin(rest))
+    r = (sp - float(rest[kmin])) / sp
+    turns = _turning_points(rest_t, rest, p["swing"] * sp)
+    passed = r >= p["recover"] and len(turns) >= p["turns"]
+    if s is not None:
+        s.lines.append(Line("peak", np.array([t[kp]]), np.array([sp]), "points"))
+        if turns:
+            s.lines.append(Line("turning points", np.array([a for a, _ in turns]), np.array([b for _, b in turns]),
+                                "points"))
+    shown = ", ".join(f"{b:.4g} at {a:.4g} s" for a, b in turns[:6]) + (", ..." if len(turns) > 6 else "")
+    detail = (f"peak {slabel} = {sp:.6g} at t = {t[kp]:.6g} s; after it, to t = {t[-1]:.6g} s: lowest "
+              f"{float(rest[kmin]):.6g} at t = {rest_t[kmin]:.6g} s, recovery r = {r:.3g} (required >= "
+              f"{p['recover']:g}); {len(turns)} turning points with swings >= {p['swing']:g} of the peak "
+              f"(required >= {p['turns']})" + (f": {shown}" if turns else ""))
+    return Result([float(r), len(turns)], target, passed, detail, s)
+
+
 @criterion("column_min", column=(_REQUIRED, _string), limit=(_REQUIRED, _number))
 def column_min(run: Run, p: dict, *, series: bool = False) -> Result:
     """Smallest value of a diagnostics column, over every row, against a limit (the mirror of

@@ -296,23 +296,25 @@ def kernel_checks(yaml_path, sets) -> dict:
     assert inner_c.any() and surf_c.any()
     s.inner[:] = inner_c
 
-    # fluid rates with the VEM pressure switch
-    a_c, dr_c = np.zeros((s.n, dim)), np.zeros(s.n)
-    wcsph.fluid_rates(s.x, s.v, vc_c, s.vw, s.rho, s.p, s.mf, s.ptype, nl.start, nl.nbr, n, h, a_d, gvec, c0, rho0,
-                      wcsph.DIFFUSION[fl.diffusion], fl.delta, visc, fl.nu, fl.alpha, no_slip, a_c, dr_c, s.inner,
-                      True, plates_cpu())
-    a_d_, dr_d = up(np.zeros((s.n, dim))), up(np.zeros(s.n))
-    K.launch(K.k_fluid_rates, n, X, V, VC, up(s.vw), R, P, MF, PT, start, nbr, n, h, a_d, up(gvec), c0, rho0,
-             wcsph.DIFFUSION[fl.diffusion], fl.delta, visc, fl.nu, fl.alpha, no_slip, a_d_, dr_d, up(s.inner), True,
-             plates_dev(aw_d))
-    out["fluid_rates"] = max(_rel(a_d_.copy_to_host(), a_c), _rel(dr_d.copy_to_host(), dr_c))
-
-    # VEM, HPDC
+    # the VEM pressure, then the fluid rates with the VEM pressure switch and the VEM and HPDC
+    # accelerations of the same loop
     pv_c = np.zeros(s.n)
     divergence.vem_pressure(s.rho, s.divu, c0, sim.dt, s.ptype, n, pv_c)
     pv_d = up(np.zeros(s.n))
     K.launch(K.k_vem_pressure, n, R, up(s.divu), c0, sim.dt, PT, n, pv_d)
     out["vem_pressure"] = _rel(pv_d.copy_to_host(), pv_c)
+    assert np.abs(pv_c[:n]).max() > 0 and np.abs(s.psi[:n]).max() > 0
+    a_c, dr_c = np.zeros((s.n, dim)), np.zeros(s.n)
+    wcsph.fluid_rates(s.x, s.v, vc_c, s.vw, s.rho, s.p, s.mf, s.ptype, nl.start, nl.nbr, n, h, a_d, gvec, c0, rho0,
+                      wcsph.DIFFUSION[fl.diffusion], fl.delta, visc, fl.nu, fl.alpha, no_slip, a_c, dr_c, s.inner,
+                      True, plates_cpu(), (True, True, pv_c, s.psi))
+    a_d_, dr_d = up(np.zeros((s.n, dim))), up(np.zeros(s.n))
+    K.launch(K.k_fluid_rates, n, X, V, VC, up(s.vw), R, P, MF, PT, start, nbr, n, h, a_d, up(gvec), c0, rho0,
+             wcsph.DIFFUSION[fl.diffusion], fl.delta, visc, fl.nu, fl.alpha, no_slip, a_d_, dr_d, up(s.inner), True,
+             plates_dev(aw_d), (True, True, up(pv_c), up(s.psi)))
+    out["fluid_rates"] = max(_rel(a_d_.copy_to_host(), a_c), _rel(dr_d.copy_to_host(), dr_c))
+
+    # VEM, HPDC (the separate kernels)
     acc_c = np.zeros((s.n, dim))
     divergence.vem_acceleration(s.x, s.rho, s.mf, s.ptype, pv_c, s.inner, nl.start, nl.nbr, n, h, a_d, acc_c)
     acc_d = up(np.zeros((s.n, dim)))
@@ -560,7 +562,8 @@ def thin_kernel_checks(yaml_path, sets) -> dict:
     no_slip = sim.case.walls.slip == "no_slip"
     a_c, dr_c, fs_c = np.zeros((s.n, dim)), np.zeros(s.n), np.zeros((s.n, dim))
     wcsph.fluid_rates(s.x, s.v, s.v, s.vw, s.rho, s.p, s.mf, s.ptype, cs, cn, n, sim.h, sim.a_d, sim.gvec, sim.c0,
-                      sim.rho0, diff, fl.delta, visc, fl.nu, fl.alpha, no_slip, a_c, dr_c, s.inner, True, pl)
+                      sim.rho0, diff, fl.delta, visc, fl.nu, fl.alpha, no_slip, a_c, dr_c, s.inner, True, pl,
+                      (True, True, s.pvem, s.psi))
     coupling.structure_force(s.x, s.v, s.vw, s.rho, s.p, s.mf, s.m, s.ptype, cs, cn, n, sim.h, sim.a_d, sim.c0, visc,
                              fl.nu, fl.alpha, no_slip, s.inner, True, s.pvem, True, s.psi, True, fs_c, sim.rho0,
                              sim.gvec, pl)
@@ -569,7 +572,7 @@ def thin_kernel_checks(yaml_path, sets) -> dict:
     CS, CN, PT, IN = up(cs), up(cn), up(s.ptype), up(s.inner)
     a_d, dr_d, fs_d = up(np.zeros((s.n, dim))), up(np.zeros(s.n)), up(np.zeros((s.n, dim)))
     K.launch(K.k_fluid_rates, n, X, V, V, VW, R, P, up(s.mf), PT, CS, CN, n, sim.h, sim.a_d, G, sim.c0, sim.rho0, diff,
-             fl.delta, visc, fl.nu, fl.alpha, no_slip, a_d, dr_d, IN, True, pl_d)
+             fl.delta, visc, fl.nu, fl.alpha, no_slip, a_d, dr_d, IN, True, pl_d, (True, True, up(s.pvem), up(s.psi)))
     K.launch(K.k_structure_force, n, X, V, VW, R, P, up(s.mf), up(s.m), PT, CS, CN, n, sim.h, sim.a_d, sim.c0, visc,
              fl.nu, fl.alpha, no_slip, IN, True, up(s.pvem), True, up(s.psi), True, fs_d, sim.rho0, G, pl_d)
     out["thin_fluid_rates"] = max(_rel(a_d.copy_to_host(), a_c), _rel(dr_d.copy_to_host(), dr_c))

@@ -150,7 +150,7 @@ def test_div_is_the_continuity_sum_including_moving_walls(dim):
     drho = np.zeros(s.n)
     wcsph.fluid_rates(s.x, s.v, s.v, s.v, s.rho, p, s.m, s.ptype, s.start, s.nbr, s.n, s.h, s.a_d, np.zeros(3), c0,
                       RHO0, wcsph.DIFFUSION["none"], 0.0, wcsph.VISCOSITY["none"], 0.0, 0.0, False, a, drho,
-                      np.zeros(s.n, np.int8), False, wcsph.no_thin_plates(s.n, dim))
+                      np.zeros(s.n, np.int8), False, wcsph.no_thin_plates(s.n, dim), wcsph.NO_DIVERGENCE_CONTROL)
     np.testing.assert_array_equal(drho[s.fluid], -s.rho[s.fluid] * d[s.fluid])
     assert np.isnan(d[~s.fluid]).all()  # boundary entries are not written
     s.v[~s.fluid] = 0.0
@@ -373,6 +373,32 @@ def test_fused_passes_are_bitwise_the_separate_ones(dim):
     assert np.abs(a_v[s.fluid]).max() > 0 and np.abs(a_h[s.fluid]).max() > 0
     np.testing.assert_array_equal(a_v, b_v)
     np.testing.assert_array_equal(a_h, b_h)
+    # the fluid-rates loop with VEM and/or HPDC summed in (wcsph, ``dc``) against the plain rates
+    # plus the separate accelerations, added in the simulation's former order (VEM, then HPDC);
+    # viscosity and diffusion on, walls and structure particles as neighbours, the pressure switch on
+    p = 20.0 ** 2 * (s.rho - RHO0)  # the linear EOS (fluid.eos)
+    g = np.array([0.0, -9.81, 0.0]) if dim == 2 else np.array([0.0, 0.0, -9.81])
+    plates = wcsph.no_thin_plates(s.n, dim)
+
+    def rates(dc):
+        a, drho = np.full((s.n, dim), np.nan), np.full(s.n, np.nan)
+        wcsph.fluid_rates(s.x, s.v, s.v, s.v, s.rho, p, s.m, s.ptype, s.start, s.nbr, s.n, s.h, s.a_d, g, 20.0, RHO0,
+                          wcsph.DIFFUSION["fourtakas"], 0.1, wcsph.VISCOSITY["laminar"], 1e-6, 0.0, True, a, drho,
+                          inner, True, plates, dc)
+        return a, drho
+
+    a0, d0 = rates(wcsph.NO_DIVERGENCE_CONTROL)
+    f = s.fluid
+    for want_vem, want_hpdc in ((True, True), (True, False), (False, True)):
+        ref = a0.copy()
+        if want_vem:
+            ref[f] += a_v[f]
+        if want_hpdc:
+            ref[f] += a_h[f]
+        a1, d1 = rates((want_vem, want_hpdc, p_vem, psi))
+        assert not np.array_equal(ref[f], a0[f])
+        np.testing.assert_array_equal(a1[f], ref[f])
+        np.testing.assert_array_equal(d1[f], d0[f])
 
 
 # ------------------------------------------------------------------ HPDC
@@ -428,7 +454,8 @@ def integrate(s, c0, nsteps, hpdc, record_from=None, delta=0.1):
         eos.update_fluid_pressure(rho, p, ptype, n, c0 * c0, RHO0)
         wcsph.fluid_rates(x, v, v, v, rho, p, m, ptype, start, nbr, n, h, s.a_d, g, c0, RHO0,
                           wcsph.DIFFUSION["molteni"], delta, wcsph.VISCOSITY["none"], 0.0, 0.0, False, a, drho,
-                          np.zeros(len(x), np.int8), False, wcsph.no_thin_plates(len(x), x.shape[1]))
+                          np.zeros(len(x), np.int8), False, wcsph.no_thin_plates(len(x), x.shape[1]),
+                          wcsph.NO_DIVERGENCE_CONTROL)
         dv.velocity_divergence(x, v, rho, m, ptype, start, nbr, n, h, s.a_d, div)
         if hpdc:
             dv.hpdc_rate(psi, div, p, rho, ptype, n, c0, dv.HPDC_KP, h, dpsi)

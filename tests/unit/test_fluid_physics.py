@@ -109,7 +109,7 @@ def _push_of_a_wall(gap, suction="none", p0=1000.0, kind=WALL, contact=(0.0, 0.0
     plates = wcsph.no_thin_plates(n, 2, suction=walls.SUCTION[suction], wall_contact=(contact[0] * dp, contact[1]))
     wcsph.fluid_rates(x, v, v, v, rho, p, m, ptype, start, nbr, n, h, smoothing.alpha(2, h), np.zeros(3), c0, rho0,
                       wcsph.DIFFUSION["none"], 0.1, wcsph.VISCOSITY["none"], 0.0, 0.0, True, a, drho,
-                      np.zeros(n, np.int8), False, plates)
+                      np.zeros(n, np.int8), False, plates, wcsph.NO_DIVERGENCE_CONTROL)
     assert abs(a[0, 0]) <= 1e-9 * abs(a[0, 1])  # symmetric lattice: the push is normal to the wall
     return a[0, 1]
 

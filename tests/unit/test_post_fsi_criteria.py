@@ -1,6 +1,6 @@
 """parsph-post report: the fluid–structure criterion kinds on synthetic runs.
 
-time_average, drift, dominant_frequency, first_exceed, extremum_sign, column_min,
+time_average, drift, dominant_frequency, first_exceed, extremum_sign, recovery, column_min,
 refinement_agreement, ratio_to_run_mean (VALIDATION.md cases 3, 4 and 5): each on a
 diagnostics.csv with a known answer, passing and failing, plus the parameter errors.
 """
@@ -289,6 +289,75 @@ def test_extremum_sign_displacement_and_empty_window(tmp_path):
     assert not r.passed and r.value is None and "no diagnostics row" in r.detail
     r = _one(tmp_path, IMPACT, {"time": d["time"], "tip_x": np.full(d["time"].size, 0.6)}, name="still")
     assert not r.passed and r.value == 0.0 and "zero" in r.detail
+
+
+# ------------------------------------------------------------------ recovery
+
+RECOVERY = {"name": "recovers", "kind": "recovery", "column": "tip_x", "window": [0.12, 0.4], "sign": 1}
+
+
+def _tip(after, t=None):
+    """tip_x = 0.6 + d: a rise to d = 0.02 m at t = 0.25 s (half a cosine bell from 0.15 s), then
+    ``after(tau)`` (tau = t - 0.25, d at tau = 0 must be 0.02)."""
+    t = np.linspace(0.0, 1.0, 2001) if t is None else t
+    tau = t - 0.25
+    rise = 0.01 * (1.0 - np.cos(np.pi * np.clip((t - 0.15) / 0.1, 0.0, 1.0)))
+    return {"time": t, "tip_x": 0.6 + np.where(tau <= 0.0, rise, after(np.maximum(tau, 0.0)))}
+
+
+def test_recovery_of_a_damped_oscillation_about_a_deflected_mean(tmp_path):
+    """The plate springs back about a mean still pushed downstream (0.008 m) and rings at 10 Hz,
+    decaying: recovery r = (0.02 - lowest) / 0.02 and the turning points of the cosine."""
+    ring = lambda tau: 0.008 + 0.012 * np.cos(2 * np.pi * 10 * tau) * np.exp(-tau / 0.2)  # noqa: E731
+    r = _one(tmp_path, RECOVERY, _tip(ring))
+    lowest = min(ring(np.linspace(0.0, 0.75, 200001)))
+    assert r.passed and r.target == [0.3, 2]
+    assert r.value[0] == pytest.approx((0.02 - lowest) / 0.02, rel=1e-3)
+    # a turning point every half period while the swing (2 x 0.012 exp(-tau/0.2)) exceeds 0.1 x 0.02:
+    # exp(-tau/0.2) > 1/12 until tau = 0.497 s, about 10 half periods (the last one decides on the band)
+    assert 9 <= r.value[1] <= 11
+    assert "peak d = tip_x - tip_x(t0) = 0.02 at t = 0.25 s" in r.detail
+    # the same motion upstream, with sign -1
+    mirror = _tip(ring)
+    mirror["tip_x"] = 1.2 - mirror["tip_x"]
+    r = _one(tmp_path, dict(RECOVERY, sign=-1), mirror, name="mirror")
+    assert r.passed and r.value[0] == pytest.approx((0.02 - lowest) / 0.02, rel=1e-3)
+
+
+def test_recovery_fails_without_recovery_or_without_oscillation(tmp_path):
+    # stays deflected, with a 1 % jitter (below the swing): neither recovery nor turning points
+    stay = lambda tau: 0.02 - 0.0002 * np.sin(2 * np.pi * 40 * tau) ** 2  # noqa: E731
+    r = _one(tmp_path, RECOVERY, _tip(stay), name="stay")
+    assert not r.passed and r.value[0] == pytest.approx(0.01, rel=1e-2) and r.value[1] == 0  # sampled: 0.00996
+    # creeps back without swinging: recovery but no oscillation
+    creep = lambda tau: 0.02 * np.exp(-tau / 0.1)  # noqa: E731
+    r = _one(tmp_path, RECOVERY, _tip(creep), name="creep")
+    assert not r.passed and r.value[0] > 0.99 and r.value[1] == 0
+    # a single spring-back that swings forward once: one turning point (the trough), 2 required
+    once = lambda tau: 0.01 + 0.01 * np.cos(2 * np.pi * 5 * np.minimum(tau, 0.2))  # noqa: E731
+    r = _one(tmp_path, RECOVERY, _tip(once), name="once")
+    assert not r.passed and r.value == [pytest.approx(1.0), 1]
+    r = _one(tmp_path, dict(RECOVERY, turns=1), _tip(once), name="once_enough")
+    assert r.passed
+    # the run ends at the peak; the peak has the wrong sign; no row in the window
+    d = _tip(stay, t=np.linspace(0.0, 0.25, 501))
+    r = _one(tmp_path, RECOVERY, d, name="short")
+    assert not r.passed and "the run ends before any recovery" in r.detail
+    r = _one(tmp_path, dict(RECOVERY, sign=-1), _tip(stay), name="wrong_sign")
+    assert not r.passed and r.value is None and "no positive peak" in r.detail
+    r = _one(tmp_path, dict(RECOVERY, window=[2.0, 3.0]), _tip(stay), name="empty")
+    assert not r.passed and r.value is None and "no diagnostics row" in r.detail
+    d = _tip(lambda tau: 0.02 * np.cos(2 * np.pi * 10 * tau))
+    d["tip_x"][1500] = np.nan
+    r = _one(tmp_path, RECOVERY, d, name="nan")
+    assert not r.passed and r.value is None and "non-finite" in r.detail
+
+
+def test_recovery_parameters():
+    assert "recover: expected a fraction in (0, 1]" in _bad(dict(RECOVERY, recover=0.0))
+    assert "swing: expected a fraction in (0, 1]" in _bad(dict(RECOVERY, swing=1.5))
+    assert "turns: expected a whole number >= 1" in _bad(dict(RECOVERY, turns=0))
+    assert "missing parameter 'sign'" in _bad({k: v for k, v in RECOVERY.items() if k != "sign"})
 
 
 # ------------------------------------------------------------------ column_min

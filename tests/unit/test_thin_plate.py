@@ -98,6 +98,31 @@ def test_cull_removes_exactly_the_pairs_that_cross(tmp_path):
             assert (j, i) in kept
 
 
+def test_cull_plan_gives_the_full_search_list_until_the_next_build(tmp_path):
+    """The culling searches only the rows its plan (thin.cull_plan, made at each neighbour build)
+    marks near a plate. After every particle has moved as far as the skin rule allows before a
+    rebuild (skin*h, each in its own random direction: pairs approach by up to 2 skin h), the
+    culled list is still exactly the one of the search over every row; and the plan leaves most
+    rows out (otherwise it would save nothing)."""
+    sim = sim_of(TWO_LEVELS, tmp_path, "structures[0].hi=[0.21, 0.15]", "fluid_blocks[1].hi=[0.4, 0.2]")
+    s = sim.store
+    n = s.n_owned
+    plan = sim.cull_plan
+    assert 0 < len(plan.rows) < n / 3
+    rng = np.random.default_rng(3)
+    u = rng.standard_normal((n, 2))
+    s.x[:n] += 0.999 * sim.skin_limit * u / np.linalg.norm(u, axis=1)[:, None]
+    sim.fluid_rates()  # plate geometry at the moved positions, then the culling with the plan
+    assert sim.nlist.start is not None and sim.cull_plan is plan  # no rebuild happened
+    cs, cn = sim.fluid_lists
+    full = sim.nlist
+    cs_all, cn_all = thin.cull(s.x, s.gid, s.ptype, s.tT, s.tn, s.tm, full.start, full.nbr, n, sim.h, sim.dp,
+                               sim.cells)
+    np.testing.assert_array_equal(cs, cs_all)
+    np.testing.assert_array_equal(cn, cn_all)
+    assert sim.culled == len(full.nbr) - len(cn) > 100
+
+
 @pytest.mark.parametrize("viscosity", ["artificial", "laminar"])
 def test_coupling_forces_cancel_with_a_thin_plate(tmp_path, viscosity):
     """A 2-layer (thin) plate, bent and moving, fluid on both sides and over its tip, VEM (with a
@@ -153,7 +178,7 @@ def test_coupling_forces_cancel_with_a_thin_plate(tmp_path, viscosity):
     fl = sim.case.fluid
     wcsph.fluid_rates(s.x, s.v, s.v, s.vw, s.rho, s.p, s.mf, s.ptype, fs_start, fs_nbr, n, sim.h, sim.a_d, sim.gvec,
                       sim.c0, sim.rho0, wcsph.DIFFUSION[fl.diffusion], fl.delta, wcsph.VISCOSITY[fl.viscosity], fl.nu,
-                      fl.alpha, True, a, np.zeros(s.n), s.inner, True, sim.plates())
+                      fl.alpha, True, a, np.zeros(s.n), s.inner, True, sim.plates(), wcsph.NO_DIVERGENCE_CONTROL)
     a[f] -= sim.gvec[:2]
     divergence.vem_acceleration(s.x, s.rho, s.mf, s.ptype, s.pvem, s.inner, fs_start, fs_nbr, n, sim.h, sim.a_d, acc)
     a[f] += acc[f]
