@@ -12,7 +12,8 @@
 #   defaults since 2026-12-14; fluid.wcsph "Contact with thin plates"), this file to 0.3 s
 #   (2026-12-14, 1 thread, 53 min on a shared core, 21 060 steps): first contact t = 0.2420 s
 #   (criterion 0.12-0.25 s), tip +0.0503 m at 0.289 s (upstream dip -1.8 mm); both report
-#   criteria pass. Min fluid-structure distance (diagnostics rows, every 20 steps): 0.356 dp in
+#   criteria pass (the third, recovery after the first peak, added 2026-12-15, needs the run well
+#   past 0.3 s: not evaluated at this resolution yet). Min fluid-structure distance (diagnostics rows, every 20 steps): 0.356 dp in
 #   the 30 ms after contact (median 0.61 dp, 11 % of rows below 0.5 dp, none below 0.25 dp; the
 #   closest fluid sits on the upstream face 0.01-0.05 m above the floor during the impact), 0.607
 #   dp after that (median 0.69 dp); without the force (the interface_limit run below): 0.025
@@ -134,6 +135,11 @@ report:
       t_hi: 0.25
     - name: tip displacement positive (downstream) during the first impact
       kind: extremum_sign
+      column: tip_x
+      window: [0.12, 0.4]
+      sign: 1
+    - name: the plate recovers and oscillates after the first impact
+      kind: recovery         # gives back >= 30 % of its first-peak deflection, >= 2 turning points after it
       column: tip_x
       window: [0.12, 0.4]
       sign: 1

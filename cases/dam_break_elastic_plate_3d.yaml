@@ -60,7 +60,15 @@
 #              dp/4), -0.92 dp and 32 in 0.25-0.3 s. The same with walls.continuity = faces: contact
 #              0.1835 s, first peak +0.0825 m at 0.277 s; side faces -0.29 dp (at most 4 beyond dp/4)
 #              before 0.25 s, -0.61 dp and 20 in 0.25-0.3 s; floor >= -0.12 dp: faces reduces the
-#              side leak through the impact by about a third, it does not remove it
+#              side leak through the impact by about a third, it does not remove it.
+#              Continued (floors) from its 0.3 s checkpoint to 0.5 s (2026-12-15, 24 034 steps,
+#              35 min on 2 ranks): the plate rings about a deflected mean, turning points
+#              +0.0749 m at 0.295 s, +0.0867 at 0.324 s, +0.0717 at 0.335 s, +0.0847 at 0.360 s,
+#              then the mean falls: +0.0596 m at 0.451 s, +0.0491 m at 0.491 s. Recovery criterion
+#              (>= 30 % of the first peak given back, >= 2 turning points after it): r = 0.208 by
+#              0.4 s (fails there), 0.328 by 0.45 s, 0.446 by 0.5 s, 4 turning points: passes
+#              from about 0.44 s on. The state is the same on 1 rank (bitwise), so the CI tier's
+#              slow test runs to 0.5 s.
 #            dp = 0.0125 (2 ranks, to 0.2726 s, 11 500 steps in 1 h 40 min of running): first contact
 #              t = 0.1942 s; tip +0.0624 m at 0.2724 s, still rising (no first peak yet); min
 #              fluid-structure distance after contact 0.349 dp; fluid mass to round-off. Then the
@@ -191,6 +199,11 @@ report:
       t_hi: 0.25
     - name: tip displacement positive (downstream) during the first impact
       kind: extremum_sign
+      column: tip_x
+      window: [0.12, 0.4]
+      sign: 1
+    - name: the plate recovers and oscillates after the first impact
+      kind: recovery         # gives back >= 30 % of its first-peak deflection, >= 2 turning points after it
       column: tip_x
       window: [0.12, 0.4]
       sign: 1

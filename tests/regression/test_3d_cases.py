@@ -181,16 +181,20 @@ def test_dam_break_3d_ci_tier_gate_and_collapse(tmp_path):
 
 @pytest.fixture(scope="module")
 def dam_ci(tmp_path_factory):
-    """The CI tier through the first impact, 0.4 s (~5 min here)."""
+    """The CI tier through the first impact and the plate's recovery, 0.5 s."""
     out = tmp_path_factory.mktemp("dam3d") / "run"
-    return run_parsph(DAM, "--out", out, "--quiet", *DAM_CI, "--set", "time.end=0.4"), out
+    return run_parsph(DAM, "--out", out, "--quiet", *DAM_CI, "--set", "time.end=0.5"), out
 
 
 @pytest.mark.slow
 def test_dam_break_3d_ci_tier_first_impact(dam_ci):
-    """The case's criteria through the first impact at the CI tier (0.4 s; 66 min here on 1
-    thread). Before the wall pressure clip (walls.pressure_clip) the run stopped at t = 0.179 s: a
-    fluid particle carried up by the accelerating gate left the domain. Measured with the clip
+    """The case's criteria through the first impact and after it at the CI tier (0.5 s; 0.3 s of
+    it took 20 min on 2 ranks here, 2026-12-15). Measured on 2 ranks (the same state as 1 rank):
+    contact 0.1869 s, first tip peak +0.0887 m at 0.283 s, then the plate rings about a deflected
+    mean (turning points 0.0749 m at 0.295 s, 0.0867 at 0.324 s, ...) and gives back 21 % of the
+    peak by 0.4 s (the recovery criterion's 30 % is not reached by then: hence 0.5 s), 33 % by
+    0.45 s. History: before the wall pressure clip (walls.pressure_clip) the run stopped at
+    t = 0.179 s: a fluid particle carried up by the accelerating gate left the domain. Measured with the clip
     (2026-12-14): first contact t = 0.1720 s (window 0.12-0.25 s), tip displacement positive,
     +0.090 m (the coarse tier's equivalent plate, E = 12 kPa, bends far). With the thin-plate
     contact force (the default since), to 0.261 s: contact 0.1727 s, first tip peak +0.0960 m at
