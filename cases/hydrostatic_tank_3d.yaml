@@ -16,7 +16,9 @@
 #        full (this file, H/dp = 25: 3 600 fluid + 8 800 wall particles, 5 539 steps, 6.5 min here,
 #             1 thread; measured 2026-12-14: bottom pressure 9 906.95 Pa, +0.988 % (bar 1 %: a
 #             narrow pass), max |v| 2.56e-3 m/s, no leak: all three criteria pass;
-#             test_hydrostatic_tank_3d_full_tier in the slow tier)
+#             test_hydrostatic_tank_3d_full_tier in the slow tier). Since walls.continuity = floors
+#             became the default (2026-12-15): 9 910.20 Pa, +1.021 %, misses the bar narrowly
+#             (xfail); --set walls.continuity=wall gives the 9 906.95 Pa above again (4.5 min))
 #        fine --set particles.dp=0.02 (H/dp = 50, the 2D full tier's resolution: ~66 000 particles,
 #             11 000 steps: hours here)
 case:
