@@ -13,7 +13,7 @@
 #   (2026-12-14, 1 thread, 53 min on a shared core, 21 060 steps): first contact t = 0.2420 s
 #   (criterion 0.12-0.25 s), tip +0.0503 m at 0.289 s (upstream dip -1.8 mm); both report
 #   criteria pass (the third, recovery after the first peak, added 2026-12-15, needs the run well
-#   past 0.3 s: not evaluated at this resolution yet). Min fluid-structure distance (diagnostics rows, every 20 steps): 0.356 dp in
+#   past 0.3 s: see the 2026-12-15 run below). Min fluid-structure distance (diagnostics rows, every 20 steps): 0.356 dp in
 #   the 30 ms after contact (median 0.61 dp, 11 % of rows below 0.5 dp, none below 0.25 dp; the
 #   closest fluid sits on the upstream face 0.01-0.05 m above the floor during the impact), 0.607
 #   dp after that (median 0.69 dp); without the force (the interface_limit run below): 0.025
@@ -32,7 +32,16 @@
 #   0.07 s -0.42 dp (one particle; 3 of 29 outputs below dp/4, against 14 with walls.continuity =
 #   wall), div_rms 0.221 against 0.208 1/s, p_noise 26.8 against 26.6 Pa (means over 0.01-0.07 s),
 #   fastest particle 2.02 against 1.77 m/s (the jet under the lifting gate at 0.0125 s; Torricelli
-#   sqrt(2 g H) = 2.8 m/s). The full run to 0.3 s has not been repeated with it.
+#   sqrt(2 g H) = 2.8 m/s).
+#   This file as it is (floors, contact force), 1 thread, 2026-12-15 (83 min, 56 850 steps; the
+#   wetted step 4.9e-6 s): first contact 0.2097 s, tip peak +0.0497 m at 0.310 s (first two
+#   criteria pass); then the plate creeps back without ringing: +0.0447 m at 0.38 s, +0.0419 at
+#   0.40, lowest +0.0384 at 0.455 s: recovery r = 0.226 with no turning point of 0.1 x the peak,
+#   so the recovery criterion FAILS on that span (the 3D coarse tier rings from the first peak
+#   and passes by 0.5 s). The run stopped at 0.462 s: a splash climbed the right wall, went over
+#   its top (the tank is open, 0.6 m high) and fell out of the domain (x > 0.9 m), which the
+#   health check then treated as a failure. Since then such fluid is removed and counted
+#   (health.outflow, README); the run past 0.46 s is not repeated yet.
 #   The measurements below ran without the contact force.
 # The gate: its lift reaches 15 g, and Adami's (g - a_w) term then gave the gate particles above
 #   the water's top corner a negative pressure that pulled the corner into the gate, which carried

@@ -216,6 +216,8 @@ class Simulation:
         self.snapshot_index = 0
         self.next_snapshot_time = 0.0
         self.restart_step = None
+        self.n_outflow = 0  # fluid particles removed after leaving the domain (health.outflow)
+        self._outflow_pending = False  # the health check saw some: remove them at the next step start
         if restart is not None:
             self._load_checkpoint(restart, data)
             set_fluid_mass(data, self.rho0)
@@ -412,6 +414,45 @@ class Simulation:
                 self.log.info(f"t = {self.t:.6g} s: removed wall group '{motion.name}' ({gone} particles; until = "
                               f"{motion.until:g} s)")
 
+    def _outside(self, x) -> np.ndarray:
+        return np.any((x < self.domain_lo) | (x > self.domain_hi), axis=1)
+
+    def _remove_outflow(self) -> None:
+        """health.outflow = remove: owned fluid particles outside the domain box leave the run (a
+        splash over the wall of an open tank would otherwise fall forever). At a step start, like
+        the removal of expired wall groups, so the count changes between steps only; logged with
+        the first gid and position, counted in n_outflow (diagnostics, checkpoints); more than
+        health.max_outflow of the fluid gone stops the run (a leak, not a splash)."""
+        s = self.store
+        n = s.n_owned
+        x = s.x[:n]
+        out = (s.ptype[:n] == FLUID) & self._outside(x) & np.isfinite(x).all(axis=1)
+        idx = np.flatnonzero(out)
+        gone = self.comm.allreduce_sum(int(idx.size))
+        self._outflow_pending = False
+        if not gone:
+            return
+        first = None
+        if idx.size:
+            i = idx[np.argmin(s.gid[idx])]
+            first = (int(s.gid[i]), [round(float(q), 6) for q in s.x[i]], [round(float(q), 6) for q in s.v[i]])
+        firsts = [f for f in self.comm.allgather(first) if f is not None]
+        s.remove_owned(idx)
+        self.n_total -= gone
+        self.n_outflow += gone
+        n_fluid = self.comm.allreduce_sum(int((s.ptype[: s.n_owned] == FLUID).sum())) + self.n_outflow
+        g, xq, vq = min(firsts)
+        box = f"{[round(float(q), 6) for q in self.domain_lo]}..{[round(float(q), 6) for q in self.domain_hi]}"
+        self.log.info(f"t = {self.t:.6g} s: {gone} fluid particle(s) left the domain {box} and were removed "
+                      f"(first gid {g} at x = {xq}, v = {vq}); {self.n_outflow} of {n_fluid} so far "
+                      f"(health.outflow = remove)")
+        if self.n_outflow > self.case.health.max_outflow * n_fluid:
+            raise HealthError(f"health check failed at step {self.step}, t = {self.t:.6g} s: {self.n_outflow} of "
+                              f"{n_fluid} fluid particles ({100 * self.n_outflow / n_fluid:.2g} %) have left the domain "
+                              f"{box}, more than health.max_outflow = {self.case.health.max_outflow:g} (a leak or an "
+                              f"unstable run, not a splash); last removed first: set 'fluid', gid {g}, x = {xq}, "
+                              f"v = {vq}")
+
     # ------------------------------------------------------------------ state files
     def _load_checkpoint(self, path: str, data: dict) -> None:
         attrs, clock, sets = read_state(path)
@@ -444,6 +485,7 @@ class Simulation:
         self.snapshot_index = int(clock["snapshot_index"])
         self.next_snapshot_time = float(clock["next_snapshot_time"])
         self.bodies.dhgc_k = int(clock.get("dhgc_k", 0))
+        self.n_outflow = int(clock.get("n_outflow", 0))
         self.restart_step = self.step
         self.log.info(f"restarting from {path} at step {self.step}, t = {self.t:.6g} s")
 
@@ -504,7 +546,8 @@ class Simulation:
         d = os.path.join(self.out, layout.CHECKPOINT_DIR)
         path = os.path.join(d, layout.checkpoint_name(self.step))
         clock = {"time": self.t, "step": self.step, "snapshot_index": self.snapshot_index,
-                 "next_snapshot_time": self.next_snapshot_time, "dhgc_k": self.bodies.dhgc_k}
+                 "next_snapshot_time": self.next_snapshot_time, "dhgc_k": self.bodies.dhgc_k,
+                 "n_outflow": self.n_outflow}
         write_state(path, self.comm, "checkpoint", local_sets(self.store, STATE_FIELDS), self._attrs("checkpoint"),
                     clock=clock, decomposition=self._decomposition(), writer=self.writer)
         if self.comm.rank == 0:
@@ -533,6 +576,8 @@ class Simulation:
         s.drop_ghosts()
         if self._at_step_start and self._motions_due_removal():  # particle counts change only between steps
             self._remove_expired_groups()
+        if self.case.health.outflow == "remove" and self._at_step_start:
+            self._remove_outflow()
         n = s.n_owned
         if not from_checkpoint:
             # a NaN position would give garbage cell keys (out-of-bounds writes) below: stop first
@@ -548,7 +593,8 @@ class Simulation:
         self.cells.sort(s.xb, s.gid)
         self.nlist.build(s.xb, s.ptype, self.cells, s.n_owned)
         if self.thin:  # what the plate culling of every rate evaluation until the next build shares
-            self.cull_plan = thin.cull_plan(s.xb, s.gid, s.ptype, s.tT, s.n_owned, self.h, self.dp, self.cells)
+            self.cull_plan = thin.cull_plan(s.xb, s.gid, s.ptype, s.tT, s.n_owned, self.h, self.dp, self.cells,
+                                            self.nlist.start)
         self.solid_rows = np.flatnonzero(s.ptype == SOLID)
         self._fluid_rows = np.flatnonzero(s.ptype[: s.n_owned] == FLUID)
         self._div = np.zeros(s.n)
@@ -578,6 +624,8 @@ class Simulation:
         s = self.store
         self._at_step_start = step_start
         disp = integrator.max_displacement(s.x, s.xb, s.n_owned)
+        if step_start and self._outflow_pending:
+            disp = math.inf  # a build at this step start removes them (one decision on every rank)
         if self.comm.allreduce_max(disp) > self.skin_limit or (step_start and self._motions_due_removal()):
             self.build_neighbours()
             # new ghosts of moving walls lack aw (not a ghost field): re-apply the current pose.
@@ -841,7 +889,10 @@ class Simulation:
             bad = np.zeros(n, bool)
             bad[sol] = ~(np.linalg.det(s.F[sol]) > 0.0)
             problems.append((bad, "det F <= 0 (inverted structure element)"))
-        out = np.any((s.x[:n] < self.domain_lo) | (s.x[:n] > self.domain_hi), axis=1)
+        out = self._outside(s.x[:n])
+        if self.case.health.outflow == "remove" and (out & f).any():
+            self._outflow_pending = True  # removed at the next step start (_remove_outflow)
+            out &= ~f
         problems.append((out, f"positions outside the domain {[round(float(q), 6) for q in self.domain_lo]}..{[round(float(q), 6) for q in self.domain_hi]}"))
         vlim = self.case.health.max_speed_factor * self.c0
         problems.append((f & ((s.v[:n] ** 2).sum(axis=1) > vlim * vlim), f"speed above {vlim:g} m/s (the sound speed): unstable"))
@@ -897,6 +948,7 @@ class Simulation:
                 out[f"probe{k}"] = mo.to_reference(np.asarray(out[f"probe{k}"], float), self.t)
         if self.has_fluid and self.bodies:
             out["min_fs_distance"], out["min_fs_position"] = dmin, where  # reduced already
+        out["n_outflow"] = self.n_outflow  # global already
         return out
 
     def _find_probes(self, data) -> list[int]:

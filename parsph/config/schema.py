@@ -341,6 +341,12 @@ class Health:
     every: int = param(50, min=1, help="steps between health checks (non-finite values, negative density, particles outside the domain)")
     max_speed_factor: float = param(1.0, min=0.0, min_exclusive=True,
                                     help="a fluid speed above this factor times the sound speed is reported as unstable")
+    outflow: Literal["remove", "stop"] = param(
+        "remove", help="fluid particles that leave the domain box (a splash over an open tank's wall): removed at the "
+        "next neighbour-list build, each removal logged and counted (diagnostics column n_outflow), or the run stops")
+    max_outflow: float = param(0.01, min=0.0, max=1.0,
+                               help="the run stops when more than this fraction of the fluid particles has left the "
+                               "domain (a leaking wall rather than a splash)")
 
 
 @dataclass(frozen=True)

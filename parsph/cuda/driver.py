@@ -197,7 +197,7 @@ class DeviceBody:
         self.idx = up(np.ascontiguousarray(b.idx.astype(np.int64)))
         self.start = up(ref.start)
         self.nbr = up(ref.nbr)
-        self.gi, self.gj, self.q = up(t.gi), up(t.gj), up(t.q)
+        self.gi, self.gj, self.X = up(t.gi), up(t.gj), up(ref.X)
         self.wh, self.we, self.fr, self.den = up(t.wh), up(t.we), up(t.fr), up(t.den)
         self.lam, self.mu, self.rho0a = up(b.lama[:n]), up(b.mua[:n]), up(b.rho0a[:n])
         self.fixed = up(store.fixed[own].astype(np.bool_))
@@ -459,7 +459,8 @@ class DeviceStepper:
         sim.nlist.start = c.start.copy_to_host()
         sim.nlist.nbr = c.nbr[: c.n_entries].copy_to_host() if c.n_entries else np.zeros(0, np.int32)
         if sim.thin:  # the host's culling plan of these rows and cells (Simulation.build_neighbours)
-            sim.cull_plan = thin.cull_plan(s.xb, s.gid, s.ptype, s.tT, s.n_owned, sim.h, sim.dp, sim.cells)
+            sim.cull_plan = thin.cull_plan(s.xb, s.gid, s.ptype, s.tT, s.n_owned, sim.h, sim.dp, sim.cells,
+                                           sim.nlist.start)
         sim.solid_rows = np.flatnonzero(s.ptype == SOLID)
         sim._fluid_rows = np.flatnonzero(s.ptype[: s.n_owned] == 0)
         sim._div = np.zeros(s.n)
@@ -511,12 +512,14 @@ class DeviceStepper:
         motions at t; at a step start where a wall group expires, the CPU's removal (module
         docstring)."""
         sim = self.sim
-        if step_start and sim._motions_due_removal():
-            return self._build_on_host(step_start)
+        if step_start and (sim._motions_due_removal() or (sim._outflow_pending and not self.multi)):
+            return self._build_on_host(step_start)  # particle removal (wall groups, health.outflow)
         d, n = self.d, self.n
         K.launch(K.k_displacement2, n, d["x"], d["xb"], n, self.scr1)
         disp = device_max(self.scr1, n) ** 0.5
         if self.multi:
+            if step_start and sim._outflow_pending:
+                disp = math.inf  # health.outflow: the host build at this step start removes them
             disp = sim.comm.allreduce_max(disp)  # one decision on every rank
         if disp > sim.skin_limit:
             if self.multi:
@@ -641,7 +644,7 @@ class DeviceStepper:
         d = self.d
         for db in self.bodies:
             b, m = db.b, db.n
-            K.launch(K.k_second, m, db.xc, db.vc, db.start, db.nbr, db.gi, db.gj, db.q, db.wh, db.fr, db.P, db.F,
+            K.launch(K.k_second, m, db.xc, db.vc, db.X, db.start, db.nbr, db.gi, db.gj, db.wh, db.fr, db.P, db.F,
                      db.alpha, db.B, db.rho, b.rho0, b.E, b.c_p, b.hg_kind != "none", bool(b.riemann), db.fixed,
                      db.acc, m)
             K.launch(K.k_solid_acceleration, m, db.acc, self.gvec, d["afsi"], db.idx, db.fixed, d["a"], m)
@@ -656,7 +659,7 @@ class DeviceStepper:
             b, m = db.b, db.n
             K.launch(K.k_gather_vec, db.nc, d["x"], db.idx, db.xc, db.nc)
             K.launch(K.k_gather_vec, db.nc, d["v"], db.idx, db.vc, db.nc)
-            K.launch(K.k_first, m, db.xc, db.start, db.nbr, db.gi, db.q, db.we, db.den, db.lam, db.mu, b.model,
+            K.launch(K.k_first, m, db.xc, db.X, db.start, db.nbr, db.gi, db.we, db.den, db.lam, db.mu, b.model,
                      db.rho0a, db.F, db.S, db.P, db.herr, db.B, db.rho, m)
             if b.hg_kind == "constant":
                 K.launch(K.k_fill, m, db.alpha, float(b.hg_alpha), m)

@@ -382,19 +382,19 @@ def k_cull(x, gid, ptype, tT, tn, tm, start, nbr, n, r2max, r2tan, coords, order
 
 # ------------------------------------------------------------------ structures (pairs.py passes)
 @KERNEL_JIT
-def k_first(x, start, nbr, gi, q, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho, n):
+def k_first(x, X, start, nbr, gi, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho, n):
     """as solid.pairs.first_all over rows 0..n-1"""
     i = cuda.grid(1)
     if i < n:
-        first_one(i, x, start, nbr, gi, q, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho)
+        first_one(i, x, X, start, nbr, gi, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho)
 
 
 @KERNEL_JIT
-def k_second(x, v, start, nbr, gi, gj, q, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc, n):
+def k_second(x, v, X, start, nbr, gi, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc, n):
     """as solid.pairs.second_all over rows 0..n-1"""
     i = cuda.grid(1)
     if i < n:
-        second_one(i, x, v, start, nbr, gi, gj, q, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc)
+        second_one(i, x, v, X, start, nbr, gi, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc)
 
 
 @KERNEL_JIT
@@ -402,7 +402,7 @@ def k_dhgc(err, hist, k, alpha_min, alpha_max, e_floor, push, alpha, n):
     """as solid.stabilisation._dhgc_all"""
     i = cuda.grid(1)
     if i < n:
-        dhgc_one(i, err, hist, k, alpha_min, alpha_max, e_floor, push, alpha)
+        dhgc_one(i, i, err, hist, k, alpha_min, alpha_max, e_floor, push, alpha)
 
 
 @KERNEL_JIT

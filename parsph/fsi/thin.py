@@ -367,31 +367,45 @@ class CullPlan(NamedTuple):
     """int8 per cell of the build's cell list: 1 where a cell holds a thin-plate particle."""
     rows: np.ndarray
     """int64: the owned rows with a thin-plate particle within r_list at the build (ascending)."""
+    roff: np.ndarray
+    """int64 (len(rows) + 1): where each of those rows' entries start in the decisions array."""
+    rowpos: np.ndarray
+    """int64 per owned row: its index in ``rows``, or -1 (the row is copied as it is)."""
 
 
-def cull_plan(xb, gid, ptype, tT, n: int, h: float, dp: float, cells) -> CullPlan:
+def _plan(cflag, rows, start, n: int) -> CullPlan:
+    lengths = start[rows + 1] - start[rows]
+    roff = np.zeros(len(rows) + 1, np.int64)
+    np.cumsum(lengths, out=roff[1:])
+    rowpos = np.full(n, -1, np.int64)
+    rowpos[rows] = np.arange(len(rows))
+    return CullPlan(cflag, rows, roff, rowpos)
+
+
+def cull_plan(xb, gid, ptype, tT, n: int, h: float, dp: float, cells, start) -> CullPlan:
     """The CullPlan of a neighbour build (positions ``xb``, ``cells`` its cell list, whose cell size
-    is r_list). Until the next build every thin-plate particle within 2h of x_i is one that was
-    within r_list of xb_i (the skin rule of parsph.sph.neighbours: each moved less than half the
-    margin), so only the rows marked near can have candidates: the others, most of the list, are
-    copied as they are. Measured on the 3D dam break's coarse tier (dp = 0.02, 19 456 particles,
-    970 rows near the plate at t = 0.18 s, 1 thread): 8.9 ms per rate evaluation before (most of
-    it the 27-cell search of every row, twice), 2.6 ms with the plan and the recorded decisions,
-    plus 3.2 ms for the plan at each build (every 4-5 steps there)."""
+    is r_list, ``start`` the row offsets of its neighbour list). Until the next build every
+    thin-plate particle within 2h of x_i is one that was within r_list of xb_i (the skin rule of
+    parsph.sph.neighbours: each moved less than half the margin), so only the rows marked near can
+    have candidates: the others, most of the list, are copied as they are. Measured on the 3D dam
+    break's coarse tier (dp = 0.02, 19 456 particles, 970 rows near the plate at t = 0.18 s, 1
+    thread): 8.9 ms per rate evaluation before (most of it the 27-cell search of every row,
+    twice), 2.6 ms with the plan and the recorded decisions, plus 3.2 ms for the plan at each
+    build (every 4-5 steps there)."""
     ntot = int(np.prod(cells.ncell))
     cflag = _thin_cells(cells.coords, ptype, tT, cells.cmin, cells.ncell, ntot)
     _, r2tan = cull_radii(h, dp, xb.shape[1])
     nowhere = np.zeros((1, xb.shape[1]))  # tn, tm: not read by the candidate count
     near = _near_rows(xb, gid, ptype, tT, nowhere, nowhere, n, cells.cs * cells.cs, r2tan, cells.coords, cells.order,
                       cells.cell_start, cells.cmin, cells.ncell, cflag)
-    return CullPlan(cflag, np.flatnonzero(near).astype(np.int64))
+    return _plan(cflag, np.flatnonzero(near).astype(np.int64), start, n)
 
 
 def cull(x, gid, ptype, tT, tn, tm, start, nbr, n: int, h: float, dp: float, cells, plan: CullPlan | None = None):
     """The neighbour list (start, nbr) without the pairs that cross a thin plate (module docstring).
     ``cells``: the cell list of the last neighbour build (parsph.sph.cells.CellList); ``plan``: that
-    build's ``cull_plan`` (without it every row is searched: the same result, slower). Returns a
-    new CSR (cstart, cnbr); the order of the kept neighbours is unchanged.
+    build's ``cull_plan``, made with this ``start`` (without it every row is searched: the same
+    result, slower). Returns a new CSR (cstart, cnbr); the order of the kept neighbours is unchanged.
 
     Two passes: the rows that can lose pairs are decided (one byte per entry of theirs), then every
     row is copied, whole or its kept entries."""
@@ -399,19 +413,13 @@ def cull(x, gid, ptype, tT, tn, tm, start, nbr, n: int, h: float, dp: float, cel
     if plan is None:
         ntot = int(np.prod(cells.ncell))
         flags = _thin_cells(cells.coords, ptype, tT, cells.cmin, cells.ncell, ntot)
-        plan = CullPlan(flags, np.arange(n, dtype=np.int64))
-    rows = plan.rows
-    lengths = start[rows + 1] - start[rows]
-    roff = np.zeros(len(rows) + 1, np.int64)
-    np.cumsum(lengths, out=roff[1:])
-    keep = np.empty(roff[-1], np.int8)
+        plan = _plan(flags, np.arange(n, dtype=np.int64), start, n)
+    keep = np.empty(plan.roff[-1], np.int8)
     cstart = np.zeros(n + 1, dtype=np.int64)
     cstart[1:] = start[1:n + 1] - start[:n]
-    _cull_count(x, gid, ptype, tT, tn, tm, start, nbr, rows, roff, r2max, r2tan, cells.coords, cells.order,
+    _cull_count(x, gid, ptype, tT, tn, tm, start, nbr, plan.rows, plan.roff, r2max, r2tan, cells.coords, cells.order,
                 cells.cell_start, cells.cmin, cells.ncell, plan.cflag, cstart, keep)
     np.cumsum(cstart, out=cstart)
-    rowpos = np.full(n, -1, np.int64)
-    rowpos[rows] = np.arange(len(rows))
     out = np.empty(cstart[-1], dtype=nbr.dtype)
-    _cull_fill(start, nbr, n, rowpos, roff, keep, cstart, out)
+    _cull_fill(start, nbr, n, plan.rowpos, plan.roff, keep, cstart, out)
     return cstart, out

@@ -54,6 +54,7 @@ class Body:
         self.idx = np.zeros(0, np.int64)
         self.n_own = 0
         self.pairs = None  # pairs.PairTable of the compact arrays
+        self.pass1 = None  # the compact arrays of the last first_pass (second_pass reads them)
         self.rho0a = None
 
     def describe(self) -> str:
@@ -163,24 +164,23 @@ class Bodies:
             B = np.empty_like(F)
             rho = np.empty(n)
             small = n < pairs.SERIAL_BELOW
-            (pairs.first_all_serial if small else pairs.first_all)(x, ref.start, ref.nbr, t.gi, t.q, t.we, t.den, b.lama, b.mua, b.model, b.rho0a,
+            (pairs.first_all_serial if small else pairs.first_all)(x, ref.X, ref.start, ref.nbr, t.gi, t.we, t.den, b.lama, b.mua, b.model, b.rho0a,
                             F, S, P, err, B, rho)
             store.F[own] = F
             store.pk1[own] = P
             store.herr[own] = err
-            if b.hg_kind == "constant":
-                store.alpha[own] = b.hg_alpha
-            elif b.hg_kind == "dynamic":
-                hist = np.ascontiguousarray(store.hghist[own].T)
+            if b.hg_kind == "dynamic":
                 alpha = np.empty(n)
-                (stabilisation._dhgc_all_serial if small else stabilisation._dhgc_all)(err, hist, self.dhgc_k, stabilisation.DHGC_ALPHA_MIN,
-                                        stabilisation.DHGC_ALPHA_MAX, stabilisation.DHGC_E_FLOOR, push_history, alpha)
-                store.hghist[own] = hist.T
-                store.alpha[own] = alpha
+                (stabilisation._dhgc_rows_serial if small else stabilisation._dhgc_rows)(
+                    err, store.hghist.T, own, self.dhgc_k, stabilisation.DHGC_ALPHA_MIN,
+                    stabilisation.DHGC_ALPHA_MAX, stabilisation.DHGC_E_FLOOR, push_history, alpha)
             else:
-                store.alpha[own] = 0.0
+                alpha = np.full(n, b.hg_alpha if b.hg_kind == "constant" else 0.0)
+            store.alpha[own] = alpha
             store.rsB[own] = B
             store.rhos[own] = rho
+            # pass 2 reads these owned rows again (only the ghosts' arrive in between)
+            b.pass1 = {"x": x, "F": F, "pk1": P, "alpha": alpha, "rsB": B, "rhos": rho}
         if push_history:
             self.dhgc_k += 1
 
@@ -190,11 +190,20 @@ class Bodies:
             if b.n_own == 0:
                 continue
             own = b.idx[: b.n_own]
+            gh = b.idx[b.n_own:]
             t, ref = b.pairs, b.ref
-            g = lambda name: np.ascontiguousarray(store.arrays[name][b.idx])  # noqa: E731
+            p1 = b.pass1
+
+            def g(name):
+                # pass 1's compact owned rows (x with its ghosts), then the ghosts' refreshed rows
+                a = p1[name]
+                if name == "x" or not len(gh):
+                    return a
+                return np.concatenate([a, store.arrays[name][gh]])
+
             fixed = store.fixed[b.idx].astype(np.bool_)
             a = np.empty((b.n_own, self.dim))
-            (pairs.second_all_serial if b.n_own < pairs.SERIAL_BELOW else pairs.second_all)(g("x"), g("v"), ref.start, ref.nbr, t.gi, t.gj, t.q, t.wh, t.fr, g("pk1"), g("F"),
+            (pairs.second_all_serial if b.n_own < pairs.SERIAL_BELOW else pairs.second_all)(g("x"), np.ascontiguousarray(store.v[b.idx]), ref.X, ref.start, ref.nbr, t.gi, t.gj, t.wh, t.fr, g("pk1"), g("F"),
                              g("alpha"), g("rsB"), g("rhos"), b.rho0, b.E, b.c_p, b.hg_kind != "none", b.riemann,
                              fixed, a)
             a += self.gvec

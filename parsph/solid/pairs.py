@@ -7,10 +7,13 @@ j = nbr[k]):
 
     gi[k] = V0_j ĝ_ij         ĝ_ij = L_i ∇0W_ij (F1st)  or  (ω_ij/|X_ij|) G_i M_ij (F2nd)
     gj[k] = V0_j ĝ_ji         the same from j's side (j's own scheme, L_j or G_j, and M_ji)
-    q[k]  = X_ij              reference bond
     wh[k] = V0_j W0_ij / |X_ij|²   hourglass weight
     we[k] = V0_j W0_ij / |X_ij|    hourglass-error weight, with den_i = Σ_j V0_j W0_ij
-    fr[k] = V0_j F_ij         so V0_j ∇0W_ij = fr[k] q[k]   (RS)
+    fr[k] = V0_j F_ij         so V0_j ∇0W_ij = fr[k] q_k   (RS)
+The reference bond q_k = X_ij = X_i − X_j is not stored: the kernels subtract the reference
+positions (the same subtraction, so the same bits). That saves dim doubles per pair (2D: 710 B
+per particle at 44 pairs, 3D: 3 kB at 125), at no measured cost in time (the X_j read is a
+cache hit next to x_j's; 2026-12-15, 2D and 3D).
 
 ĝ and the equations are those of tlsph.py (deformation gradient, PK1 momentum) and
 stabilisation.py (hourglass control, DHGC error norm, RS); this module only reorganises the
@@ -35,7 +38,12 @@ halo refresh at every reference build (bodies.Bodies.rebuild).
 The per-row bodies of both passes come from ``build(jit, stress_one, rs_prepare_one)``, so the
 CUDA backend (parsph.cuda.kernels) compiles the same source as one thread per row; ``first_all``
 and ``second_all`` are the CPU drivers (prange over rows).
-Memory: (3 dim + 3) doubles per reference pair (2D: 72 B, ~3.2 kB per particle at 44 pairs).
+Memory: (2 dim + 3) doubles per reference pair (2D: 56 B, ~2.5 kB per particle at 44 pairs;
+3D: 72 B, ~9 kB at 125 pairs).
+Time (benchmarks/README.md, 2026-12-15): pass 2 of the enhanced model on the 10 000-particle
+square, 1 thread, 5.6 -> 4.3 ms per call isolated (6.6-8.7 -> 5.3-7.3 ms inside the run) with
+the hourglass and RS sums of second_one written without the unit vector; the original model's
+pass 2 (PK1 only) 1.5 ms isolated. The passes are not memory-bound (the table streams in 0.8 ms).
 """
 from __future__ import annotations
 
@@ -58,7 +66,6 @@ _f = smoothing.f
 class PairTable:
     gi: np.ndarray  # (M, dim)
     gj: np.ndarray  # (M, dim)
-    q: np.ndarray  # (M, dim)
     wh: np.ndarray  # (M,)
     we: np.ndarray  # (M,)
     fr: np.ndarray  # (M,)
@@ -66,11 +73,11 @@ class PairTable:
 
     @property
     def nbytes(self) -> int:
-        return sum(a.nbytes for a in (self.gi, self.gj, self.q, self.wh, self.we, self.fr, self.den))
+        return sum(a.nbytes for a in (self.gi, self.gj, self.wh, self.we, self.fr, self.den))
 
 
 @PARALLEL_JIT
-def _table_all(X, V0, start, nbr, h, a_d, d0, kw, use2, L, G, gi, gj, q, wh, we, fr, den):
+def _table_all(X, V0, start, nbr, h, a_d, d0, kw, use2, L, G, gi, gj, wh, we, fr, den):
     dim = X.shape[1]
     three = dim == 3
     nb = G.shape[2]
@@ -85,10 +92,6 @@ def _table_all(X, V0, start, nbr, h, a_d, d0, kw, use2, L, G, gi, gj, q, wh, we,
             for a in range(dim):
                 gi[k, a] = 0.0
                 gj[k, a] = 0.0
-            q[k, 0] = d0x
-            q[k, 1] = d1x
-            if three:
-                q[k, 2] = d2x
             wh[k] = 0.0
             we[k] = 0.0
             fr[k] = 0.0
@@ -140,10 +143,10 @@ def build_table(ref: tlsph.Reference) -> PairTable:
     """The pair table of ``ref`` (L, G, use2 must be valid for every row the lists reach)."""
     m, dim = ref.nbr.shape[0], ref.dim
     G = ref.G if ref.G.shape[2] else np.zeros((ref.X.shape[0], dim, tlsph.n_basis(dim)))
-    t = PairTable(gi=np.empty((m, dim)), gj=np.empty((m, dim)), q=np.empty((m, dim)), wh=np.empty(m),
+    t = PairTable(gi=np.empty((m, dim)), gj=np.empty((m, dim)), wh=np.empty(m),
                   we=np.empty(m), fr=np.empty(m), den=np.empty(ref.n))
     _table_all(ref.X, ref.V0, ref.start, ref.nbr, ref.h, ref.a_d, ref.d0, ref.weight, ref.use2, ref.L, G,
-               t.gi, t.gj, t.q, t.wh, t.we, t.fr, t.den)
+               t.gi, t.gj, t.wh, t.we, t.fr, t.den)
     return t
 
 
@@ -154,7 +157,12 @@ def build(jit, stress_one, rs_prepare_one):
     (first_one, second_one); each writes only row i."""
 
     @jit
-    def first_one(i, x, start, nbr, gi, q, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho):
+    def row3(a, i, three):
+        """Row i of an (N, dim) array as three numbers (the third 0 in 2D)."""
+        return a[i, 0], a[i, 1], (a[i, 2] if three else 0.0)
+
+    @jit
+    def first_one(i, x, X, start, nbr, gi, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho):
         """Pass 1 of the module docstring for row i: F, hourglass error, S and P, RS B and rho."""
         dim = x.shape[1]
         three = dim == 3
@@ -167,10 +175,12 @@ def build(jit, stress_one, rs_prepare_one):
         f20 = 0.0
         f21 = 0.0
         f22 = 0.0
+        xi0, xi1, xi2 = row3(x, i, three)
+        Xi0, Xi1, Xi2 = row3(X, i, three)
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
-            dx = x[j, 0] - x[i, 0]
-            dy = x[j, 1] - x[i, 1]
+            dx = x[j, 0] - xi0
+            dy = x[j, 1] - xi1
             g0 = gi[k, 0]
             g1 = gi[k, 1]
             f00 += dx * g0
@@ -178,7 +188,7 @@ def build(jit, stress_one, rs_prepare_one):
             f10 += dy * g0
             f11 += dy * g1
             if three:
-                dz = x[j, 2] - x[i, 2]
+                dz = x[j, 2] - xi2
                 g2 = gi[k, 2]
                 f02 += dx * g2
                 f12 += dy * g2
@@ -198,16 +208,16 @@ def build(jit, stress_one, rs_prepare_one):
         num = 0.0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
-            q0 = q[k, 0]
-            q1 = q[k, 1]
+            q0 = Xi0 - X[j, 0]  # the reference bond X_ij (bitwise the table's former q[k])
+            q1 = Xi1 - X[j, 1]
             if three:
-                q2 = q[k, 2]
-                e0 = f00 * q0 + f01 * q1 + f02 * q2 - (x[i, 0] - x[j, 0])
-                e1 = f10 * q0 + f11 * q1 + f12 * q2 - (x[i, 1] - x[j, 1])
-                e2 = f20 * q0 + f21 * q1 + f22 * q2 - (x[i, 2] - x[j, 2])
+                q2 = Xi2 - X[j, 2]
+                e0 = f00 * q0 + f01 * q1 + f02 * q2 - (xi0 - x[j, 0])
+                e1 = f10 * q0 + f11 * q1 + f12 * q2 - (xi1 - x[j, 1])
+                e2 = f20 * q0 + f21 * q1 + f22 * q2 - (xi2 - x[j, 2])
             else:
-                e0 = f00 * q0 + f01 * q1 - (x[i, 0] - x[j, 0])
-                e1 = f10 * q0 + f11 * q1 - (x[i, 1] - x[j, 1])
+                e0 = f00 * q0 + f01 * q1 - (xi0 - x[j, 0])
+                e1 = f10 * q0 + f11 * q1 - (xi1 - x[j, 1])
                 e2 = 0.0
             num += we[k] * math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
         herr[i] = num / den[i] if den[i] > 0.0 else 0.0
@@ -215,8 +225,14 @@ def build(jit, stress_one, rs_prepare_one):
         rs_prepare_one(i, F, rho0, B, rho)
 
     @jit
-    def second_one(i, x, v, start, nbr, gi, gj, q, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc):
-        """Pass 2 of the module docstring for row i: its acceleration (0 where fixed; no gravity)."""
+    def second_one(i, x, v, X, start, nbr, gi, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc):
+        """Pass 2 of the module docstring for row i: its acceleration (0 where fixed; no gravity).
+
+        The hourglass and RS sums are evaluated without the unit vector e = x_ij/r (one sqrt and
+        three divisions per pair otherwise): with s = (F_i + F_j) q,
+            ½(alpha_i + alpha_j) wh E (delta_i + delta_j) e = ½(alpha_i + alpha_j) wh E (s·x_ij/r² − 2) x_ij,
+        and the RS pair term, nonzero only for u_ij·x_ij < 0, needs r only there
+        (u_ij·e = u_ij·x_ij / r). The constant factors ½ E ½ and c0 ½ ½ are applied to the sums."""
         dim = x.shape[1]
         three = dim == 3
         if fixed[i]:
@@ -233,6 +249,18 @@ def build(jit, stress_one, rs_prepare_one):
         ry = 0.0
         rz = 0.0
         rhoi = rho[i]
+        alphai = alpha[i]
+        xi0, xi1, xi2 = row3(x, i, three)
+        Xi0, Xi1, Xi2 = row3(X, i, three)
+        fi00 = F[i, 0, 0]
+        fi01 = F[i, 0, 1]
+        fi10 = F[i, 1, 0]
+        fi11 = F[i, 1, 1]
+        fi02 = F[i, 0, 2] if three else 0.0
+        fi12 = F[i, 1, 2] if three else 0.0
+        fi20 = F[i, 2, 0] if three else 0.0
+        fi21 = F[i, 2, 1] if three else 0.0
+        fi22 = F[i, 2, 2] if three else 0.0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
             a0 = gi[k, 0]
@@ -253,63 +281,53 @@ def build(jit, stress_one, rs_prepare_one):
                 pk1 += P[i, 1, 0] * a0 + P[i, 1, 1] * a1 - P[j, 1, 0] * b0 - P[j, 1, 1] * b1
             if not (hg or rs):
                 continue
-            d0x = x[i, 0] - x[j, 0]
-            d1x = x[i, 1] - x[j, 1]
-            d2x = (x[i, 2] - x[j, 2]) if three else 0.0
-            rr = math.sqrt(d0x * d0x + d1x * d1x + d2x * d2x)
-            if rr == 0.0:
+            d0x = xi0 - x[j, 0]
+            d1x = xi1 - x[j, 1]
+            d2x = (xi2 - x[j, 2]) if three else 0.0
+            r2 = d0x * d0x + d1x * d1x + d2x * d2x
+            if r2 == 0.0:
                 continue
-            e0 = d0x / rr
-            e1 = d1x / rr
-            e2 = d2x / rr
-            q0 = q[k, 0]
-            q1 = q[k, 1]
-            q2 = q[k, 2] if three else 0.0
+            q0 = Xi0 - X[j, 0]
+            q1 = Xi1 - X[j, 1]
+            q2 = (Xi2 - X[j, 2]) if three else 0.0
             if hg:
-                pi0 = F[i, 0, 0] * q0 + F[i, 0, 1] * q1
-                pi1 = F[i, 1, 0] * q0 + F[i, 1, 1] * q1
-                pj0 = F[j, 0, 0] * q0 + F[j, 0, 1] * q1
-                pj1 = F[j, 1, 0] * q0 + F[j, 1, 1] * q1
-                pi2 = 0.0
-                pj2 = 0.0
+                s0 = (fi00 + F[j, 0, 0]) * q0 + (fi01 + F[j, 0, 1]) * q1
+                s1 = (fi10 + F[j, 1, 0]) * q0 + (fi11 + F[j, 1, 1]) * q1
+                s2 = 0.0
                 if three:
-                    pi0 += F[i, 0, 2] * q2
-                    pi1 += F[i, 1, 2] * q2
-                    pi2 = F[i, 2, 0] * q0 + F[i, 2, 1] * q1 + F[i, 2, 2] * q2
-                    pj0 += F[j, 0, 2] * q2
-                    pj1 += F[j, 1, 2] * q2
-                    pj2 = F[j, 2, 0] * q0 + F[j, 2, 1] * q1 + F[j, 2, 2] * q2
-                di = (pi0 - d0x) * e0 + (pi1 - d1x) * e1 + (pi2 - d2x) * e2
-                dj = (pj0 - d0x) * e0 + (pj1 - d1x) * e1 + (pj2 - d2x) * e2
-                c = 0.5 * (alpha[i] + alpha[j]) * wh[k] * Ey * (di + dj)
-                hx += c * e0
-                hy += c * e1
-                hz += c * e2
+                    s0 += (fi02 + F[j, 0, 2]) * q2
+                    s1 += (fi12 + F[j, 1, 2]) * q2
+                    s2 = (fi20 + F[j, 2, 0]) * q0 + (fi21 + F[j, 2, 1]) * q1 + (fi22 + F[j, 2, 2]) * q2
+                c = (alphai + alpha[j]) * wh[k] * ((s0 * d0x + s1 * d1x + s2 * d2x) / r2 - 2.0)
+                hx += c * d0x
+                hy += c * d1x
+                hz += c * d2x
             if rs:
-                un = (v[i, 0] - v[j, 0]) * d0x + (v[i, 1] - v[j, 1]) * d1x
+                ux = (v[i, 0] - v[j, 0]) * d0x + (v[i, 1] - v[j, 1]) * d1x
                 if three:
-                    un += (v[i, 2] - v[j, 2]) * d2x
-                un /= rr
-                if un < 0.0:  # approaching pair: beta = 1 (NaN-safe: NaN < 0 is False)
-                    fw = fr[k] * c0 * 0.5 * (rhoi + rho[j]) * un
+                    ux += (v[i, 2] - v[j, 2]) * d2x
+                if ux < 0.0:  # approaching pair: beta = 1 (NaN-safe: NaN < 0 is False)
+                    fw = fr[k] * (rhoi + rho[j]) * (ux / math.sqrt(r2))
                     g0 = fw * q0
                     g1 = fw * q1
                     g2 = fw * q2
                     if three:
-                        rx += 0.5 * ((B[i, 0, 0] + B[j, 0, 0]) * g0 + (B[i, 0, 1] + B[j, 0, 1]) * g1
-                                     + (B[i, 0, 2] + B[j, 0, 2]) * g2)
-                        ry += 0.5 * ((B[i, 1, 0] + B[j, 1, 0]) * g0 + (B[i, 1, 1] + B[j, 1, 1]) * g1
-                                     + (B[i, 1, 2] + B[j, 1, 2]) * g2)
-                        rz += 0.5 * ((B[i, 2, 0] + B[j, 2, 0]) * g0 + (B[i, 2, 1] + B[j, 2, 1]) * g1
-                                     + (B[i, 2, 2] + B[j, 2, 2]) * g2)
+                        rx += ((B[i, 0, 0] + B[j, 0, 0]) * g0 + (B[i, 0, 1] + B[j, 0, 1]) * g1
+                               + (B[i, 0, 2] + B[j, 0, 2]) * g2)
+                        ry += ((B[i, 1, 0] + B[j, 1, 0]) * g0 + (B[i, 1, 1] + B[j, 1, 1]) * g1
+                               + (B[i, 1, 2] + B[j, 1, 2]) * g2)
+                        rz += ((B[i, 2, 0] + B[j, 2, 0]) * g0 + (B[i, 2, 1] + B[j, 2, 1]) * g1
+                               + (B[i, 2, 2] + B[j, 2, 2]) * g2)
                     else:
-                        rx += 0.5 * ((B[i, 0, 0] + B[j, 0, 0]) * g0 + (B[i, 0, 1] + B[j, 0, 1]) * g1)
-                        ry += 0.5 * ((B[i, 1, 0] + B[j, 1, 0]) * g0 + (B[i, 1, 1] + B[j, 1, 1]) * g1)
+                        rx += (B[i, 0, 0] + B[j, 0, 0]) * g0 + (B[i, 0, 1] + B[j, 0, 1]) * g1
+                        ry += (B[i, 1, 0] + B[j, 1, 0]) * g0 + (B[i, 1, 1] + B[j, 1, 1]) * g1
         inv = 1.0 / rho0
-        acc[i, 0] = (pk0 + 0.5 * hx + rx) * inv
-        acc[i, 1] = (pk1 + 0.5 * hy + ry) * inv
+        ch = 0.25 * Ey
+        cr = 0.25 * c0
+        acc[i, 0] = (pk0 + ch * hx + cr * rx) * inv
+        acc[i, 1] = (pk1 + ch * hy + cr * ry) * inv
         if three:
-            acc[i, 2] = (pk2 + 0.5 * hz + rz) * inv
+            acc[i, 2] = (pk2 + ch * hz + cr * rz) * inv
 
     return first_one, second_one
 
@@ -318,17 +336,17 @@ _first_one, _second_one = build(CPU_JIT, materials._stress_one, stabilisation._r
 
 
 @PARALLEL_JIT
-def first_all(x, start, nbr, gi, q, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho):
+def first_all(x, X, start, nbr, gi, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho):
     """Pass 1 of the module docstring for rows 0..n−1: F, hourglass error, S and P, RS B and rho."""
     for i in numba.prange(start.shape[0] - 1):
-        _first_one(i, x, start, nbr, gi, q, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho)
+        _first_one(i, x, X, start, nbr, gi, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho)
 
 
 @PARALLEL_JIT
-def second_all(x, v, start, nbr, gi, gj, q, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc):
+def second_all(x, v, X, start, nbr, gi, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc):
     """Pass 2 of the module docstring: acceleration of rows 0..n−1 (0 where fixed; no gravity)."""
     for i in numba.prange(start.shape[0] - 1):
-        _second_one(i, x, v, start, nbr, gi, gj, q, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc)
+        _second_one(i, x, v, X, start, nbr, gi, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc)
 
 
 # One thread for small bodies (a structure sub-step of a few hundred particles costs less than

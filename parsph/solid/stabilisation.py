@@ -188,17 +188,20 @@ def build(jit, w_kernel, f_kernel):
             acc[i, 2] = az * s
 
     @jit
-    def dhgc_one(i, err, hist, k, alpha_min, alpha_max, e_floor, push, alpha):
-        """alpha_i = clip(e_i^k / max(e_i^(k−N), e_floor)); ring slot k mod N holds e^(k−N)."""
+    def dhgc_one(i, r, err, hist, k, alpha_min, alpha_max, e_floor, push, alpha):
+        """alpha_i = clip(e_i^k / max(e_i^(k−N), e_floor)); ring slot k mod N holds e^(k−N).
+
+        Particle i's history is column r of hist (n_hist, ·): r = i for a compact history, the
+        particle's store row for the store's history seen through ``store.hghist.T``."""
         nh = hist.shape[0]
         e = err[i]
         if k == 0:
             old = e
             if push:
                 for s in range(nh):
-                    hist[s, i] = e
+                    hist[s, r] = e
         else:
-            old = hist[k % nh, i]
+            old = hist[k % nh, r]
         ratio = e / max(old, e_floor)
         if ratio < alpha_min:
             ratio = alpha_min
@@ -206,7 +209,7 @@ def build(jit, w_kernel, f_kernel):
             ratio = alpha_max
         alpha[i] = ratio
         if push:
-            hist[k % nh, i] = e
+            hist[k % nh, r] = e
 
     @jit
     def rs_prepare_one(i, F, rho0, B, rho):
@@ -330,10 +333,19 @@ def _hourglass_all(x, X, V0, rho0, start, nbr, h, a_d, F, alpha, Ey, fixed, acc)
 @PARALLEL_JIT
 def _dhgc_all(err, hist, k, alpha_min, alpha_max, e_floor, push, alpha):
     for i in numba.prange(err.shape[0]):
-        _dhgc_one(i, err, hist, k, alpha_min, alpha_max, e_floor, push, alpha)
+        _dhgc_one(i, i, err, hist, k, alpha_min, alpha_max, e_floor, push, alpha)
 
 
-_dhgc_all_serial = numba.njit(**JIT_FLAGS)(_dhgc_all.py_func)
+@PARALLEL_JIT
+def _dhgc_rows(err, hist, rows, k, alpha_min, alpha_max, e_floor, push, alpha):
+    """DHGC of particles whose histories are columns rows[i] of hist: the run's store history in
+    place (``store.hghist.T``), so a step touches one slot per particle instead of gathering,
+    transposing and scattering all N."""
+    for i in numba.prange(err.shape[0]):
+        _dhgc_one(i, rows[i], err, hist, k, alpha_min, alpha_max, e_floor, push, alpha)
+
+
+_dhgc_rows_serial = numba.njit(**JIT_FLAGS)(_dhgc_rows.py_func)
 
 
 @PARALLEL_JIT

@@ -275,3 +275,22 @@ def test_carried_clamp_two_ranks_bitwise(tmp_path):
         for f in STATE_FIELDS:
             if f in sa[name]:
                 assert np.array_equal(sa[name][f], sb[name][f]), (name, f)
+
+
+def test_outflow_removal_on_two_ranks_equals_one_rank(tmp_path):
+    """health.outflow = remove on 2 ranks (the spilled water leaves on the right rank; every rank
+    takes part in the removal's build and counts): the same particles removed, the same final
+    state bit for bit and the same n_outflow as on 1 rank."""
+    spill = ["--set", "walls.tanks[0].hi=[0.5, 0.3]", "--set", "fluid_blocks[0].hi=[0.2, 0.3]",
+             "--set", "domain.lo=[-0.1, -0.1]", "--set", "domain.hi=[0.7, 1.0]", "--set", "time.end=0.6",
+             "--set", "health.max_outflow=0.05", "--set", "parallel.axis=0", "--quiet"]
+    outs = []
+    for ranks in (1, 2):
+        out = tmp_path / f"r{ranks}"
+        r = parsph(out, *spill, ranks=ranks)
+        assert r.returncode == 0, r.stderr[-3000:]
+        outs.append(out)
+    assert_identical(newest(outs[0]), newest(outs[1]))
+    _, c1, _ = read_state(str(newest(outs[0])))
+    _, c2, _ = read_state(str(newest(outs[1])))
+    assert c1["n_outflow"] == c2["n_outflow"] >= 1

@@ -330,7 +330,7 @@ def test_3d_fused_kernels_equal_the_separate_ones_with_switches(scheme):
     t = pairs.build_table(ref)
     Ff, Sf, Pf, Bf = (np.empty((n, 3, 3)) for _ in range(4))
     ef, rhof = np.empty(n), np.empty(n)
-    pairs.first_all(x, ref.start, ref.nbr, t.gi, t.q, t.we, t.den, np.full(n, LAM), np.full(n, MU), 0,
+    pairs.first_all(x, ref.X, ref.start, ref.nbr, t.gi, t.we, t.den, np.full(n, LAM), np.full(n, MU), 0,
                     np.full(n, RHO), Ff, Sf, Pf, ef, Bf, rhof)
     np.testing.assert_allclose(Ff, F, rtol=0, atol=1e-12)
     np.testing.assert_allclose(ef, tlsph.hourglass_error(x, F, ref), rtol=1e-11, atol=1e-15)
@@ -342,7 +342,7 @@ def test_3d_fused_kernels_equal_the_separate_ones_with_switches(scheme):
     for hg in (False, True):
         for rs in (False, True):
             a = np.empty((n, 3))
-            pairs.second_all(x, v, ref.start, ref.nbr, t.gi, t.gj, t.q, t.wh, t.fr, Pf, Ff, alpha, Bf, rhof, RHO,
+            pairs.second_all(x, v, ref.X, ref.start, ref.nbr, t.gi, t.gj, t.wh, t.fr, Pf, Ff, alpha, Bf, rhof, RHO,
                              E_Y, c0, hg, rs, fixed, a)
             np.testing.assert_allclose(a, a_pk + hg * a_hg + rs * a_rs, rtol=0, atol=1e-11 * sc)
             mom = (m[:, None] * a).sum(axis=0)

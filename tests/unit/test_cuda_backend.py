@@ -351,19 +351,19 @@ def kernel_checks(yaml_path, sets) -> dict:
         vc = np.ascontiguousarray(s.v[b.idx])
         for model in (0, 1):  # SVK and neo-Hookean
             cpu = [np.empty((m, dim, dim)) for _ in range(3)] + [np.empty(m), np.empty((m, dim, dim)), np.empty(m)]
-            pairs.first_all(xc, ref.start, ref.nbr, t.gi, t.q, t.we, t.den, b.lama, b.mua, model, b.rho0a, *cpu)
+            pairs.first_all(xc, ref.X, ref.start, ref.nbr, t.gi, t.we, t.den, b.lama, b.mua, model, b.rho0a, *cpu)
             dev = [up(np.zeros_like(a)) for a in cpu]
-            K.launch(K.k_first, m, up(xc), up(ref.start), up(ref.nbr), up(t.gi), up(t.q), up(t.we), up(t.den),
+            K.launch(K.k_first, m, up(xc), up(ref.X), up(ref.start), up(ref.nbr), up(t.gi), up(t.we), up(t.den),
                      up(b.lama), up(b.mua), model, up(b.rho0a), *dev, m)
             rel = max(rel, max(_rel(d.copy_to_host(), a) for d, a in zip(dev, cpu)))
         F, S, Pk, herr, B, rho = cpu
         alpha = 0.5 + rng.random(m)
         fixed = s.fixed[b.idx].astype(np.bool_)
         acc = np.empty((m, dim))
-        pairs.second_all(xc, vc, ref.start, ref.nbr, t.gi, t.gj, t.q, t.wh, t.fr, Pk, F, alpha, B, rho, b.rho0, b.E,
+        pairs.second_all(xc, vc, ref.X, ref.start, ref.nbr, t.gi, t.gj, t.wh, t.fr, Pk, F, alpha, B, rho, b.rho0, b.E,
                          b.c_p, True, True, fixed, acc)
         acc_d = up(np.zeros((m, dim)))
-        K.launch(K.k_second, m, up(xc), up(vc), up(ref.start), up(ref.nbr), up(t.gi), up(t.gj), up(t.q), up(t.wh),
+        K.launch(K.k_second, m, up(xc), up(vc), up(ref.X), up(ref.start), up(ref.nbr), up(t.gi), up(t.gj), up(t.wh),
                  up(t.fr), up(Pk), up(F), up(alpha), up(B), up(rho), b.rho0, b.E, b.c_p, True, True, up(fixed), acc_d,
                  m)
         rel = max(rel, _rel(acc_d.copy_to_host(), acc))

@@ -80,8 +80,14 @@ def test_non_finite_positions_stop_before_the_neighbour_search(tmp_path, smoke_c
 
 
 def test_health_check_stops_an_unstable_run(tmp_path, smoke_case, capsys):
+    # with the default health.outflow = remove the exploding fluid leaves the domain first and
+    # the outflow cap stops the run, in the health check's words
+    rc = run_parsph(smoke_case, "--out", tmp_path / "bad0", "--quiet", "--set", "time.dt_fixed=0.004")
+    err = capsys.readouterr().err
+    assert rc == 3 and "health check failed at step" in err and "have left the domain" in err
+    assert "set 'fluid', gid" in err and "Traceback" not in err
     out = tmp_path / "bad"
-    rc = run_parsph(smoke_case, "--out", out, "--quiet", "--set", "time.dt_fixed=0.004")
+    rc = run_parsph(smoke_case, "--out", out, "--quiet", "--set", "time.dt_fixed=0.004", "--set", "health.outflow=stop")
     assert rc == 3
     err = capsys.readouterr().err
     assert "health check failed at step" in err and "set 'fluid', gid" in err and "Traceback" not in err
@@ -195,3 +201,60 @@ def test_progress_eta_follows_the_current_step():
     assert p.eta(0.5, 200, 5e-5, 30.0) == float("inf")  # no step since the last line
     p.update(0.2, 300, 5e-5, force=True)
     assert len(lines) == 1 and "ETA" in lines[0] and p.last_step == 300
+
+
+# the smoke dam break in a brim-full tank (0.5 x 0.3 m, water 0.2 x 0.3 m): the run-up on the
+# right wall spills over it, and the spilled water falls out of the domain (lo y = -0.1, the wall
+# layers reach -0.08) at t = 0.55-0.57 s: four particles, like a splash over an open tank's wall
+SPLASH = ["--set", "walls.tanks[0].hi=[0.5, 0.3]", "--set", "fluid_blocks[0].hi=[0.2, 0.3]",
+          "--set", "domain.lo=[-0.1, -0.1]", "--set", "domain.hi=[0.7, 1.0]", "--set", "time.end=0.6"]
+
+
+def _diag(out):
+    import csv
+
+    with open(out / "diagnostics.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_fluid_leaving_the_domain_is_removed_logged_and_counted(tmp_path, smoke_case, capsys):
+    """health.outflow = remove (the default): the particles that fall out of the domain are
+    removed at step starts, each removal is logged with the first particle, the diagnostics count
+    them (n_fluid + n_outflow stays the initial count, the mass goes with them) and so does the
+    checkpoint; the run completes. None is removed before it has left the domain."""
+    out = tmp_path / "splash"
+    rc = run_parsph(smoke_case, "--out", out, *SPLASH, "--set", "health.max_outflow=0.05")
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err[-2000:]
+    log = cap.out + cap.err
+    lines = [ln for ln in log.splitlines() if "left the domain" in ln]
+    rows = _diag(out)
+    n0, gone = int(rows[0]["n_fluid"]), int(rows[-1]["n_outflow"])
+    assert gone >= 1 and lines and "were removed (first gid" in lines[0]
+    assert sum(int(ln.split(": ")[1].split()[0]) for ln in lines) == gone
+    for r in rows:
+        assert int(r["n_fluid"]) + int(r["n_outflow"]) == n0
+    m0, m1 = float(rows[0]["mass_fluid"]), float(rows[-1]["mass_fluid"])
+    np.testing.assert_allclose(m1, m0 * (n0 - gone) / n0, rtol=1e-12)  # equal particle masses
+    for ln in lines:  # each was outside the domain box [-0.1, 0.7] x [-0.1, 1.0] when removed
+        x = [float(q) for q in ln.split("at x = [")[1].split("]")[0].split(",")]
+        assert x[0] < -0.1 or x[0] > 0.7 or x[1] < -0.1 or x[1] > 1.0
+    clock, sets = state(newest(out))
+    assert clock["n_outflow"] == gone and len(sets["fluid"]["gid"]) == n0 - gone
+
+
+def test_more_outflow_than_max_outflow_stops_the_run_as_a_leak(tmp_path, smoke_case, capsys):
+    out = tmp_path / "leak"
+    rc = run_parsph(smoke_case, "--out", out, "--quiet", *SPLASH)  # 2 of 150 > health.max_outflow 0.01
+    err = capsys.readouterr().err
+    assert rc == 3 and "health check failed at step" in err and "2 of 150 fluid particles" in err
+    assert "health.max_outflow = 0.01" in err
+    assert "Traceback" not in err
+    assert json.loads((out / "status.json").read_text())["state"] == "failed"
+
+
+def test_outflow_stop_keeps_the_strict_health_check(tmp_path, smoke_case, capsys):
+    out = tmp_path / "strict"
+    rc = run_parsph(smoke_case, "--out", out, "--quiet", *SPLASH, "--set", "health.outflow=stop")
+    err = capsys.readouterr().err
+    assert rc == 3 and "positions outside the domain" in err and "set 'fluid'" in err

@@ -233,6 +233,33 @@ def test_dhgc_state_round_trip_and_peek():
     np.testing.assert_allclose(a1, np.clip(errs[10] / np.maximum(errs[6], 1e-6), 0.1, 10.0))
 
 
+
+@pytest.mark.parametrize("serial", [False, True])
+def test_dhgc_on_store_rows_equals_the_compact_history(serial):
+    """The run's DHGC (bodies.first_pass) reads and writes the store's history rows in place
+    (_dhgc_rows on store.hghist.T): the same alphas and histories, bit for bit, as the compact
+    (n_hist, n) ring buffer of DHGC, through the k = 0 start-up and the evaluations that do not
+    push (the predictor's)."""
+    rng = np.random.default_rng(7)
+    n, n_store, nh = 30, 50, stab.DHGC_N
+    rows = rng.permutation(n_store)[:n]                      # the body's store rows, any order
+    store_hist = rng.uniform(0, 1, (n_store, nh))            # other rows' histories: must stay
+    untouched = np.setdiff1d(np.arange(n_store), rows)
+    other = store_hist[untouched].copy()
+    dh = stab.DHGC(n)
+    fn = stab._dhgc_rows_serial if serial else stab._dhgc_rows
+    for step in range(2 * nh + 3):
+        err = rng.uniform(1e-7, 1e-2, n)
+        for push in (False, True):                           # predictor (no push), then corrector
+            a_store = np.empty(n)
+            fn(err, store_hist.T, rows, dh.k, stab.DHGC_ALPHA_MIN, stab.DHGC_ALPHA_MAX, stab.DHGC_E_FLOOR, push,
+               a_store)
+            a_ref = dh.update(err) if push else dh.peek(err)
+            assert np.array_equal(a_store, a_ref)
+        assert np.array_equal(store_hist[rows].T, dh.hist)
+    assert np.array_equal(store_hist[untouched], other)
+
+
 # --------------------------------------------------------------------------- RS
 
 @pytest.mark.parametrize("symmetric", [True, False])
