@@ -343,7 +343,7 @@ class Health:
                                     help="a fluid speed above this factor times the sound speed is reported as unstable")
     outflow: Literal["remove", "stop"] = param(
         "remove", help="fluid particles that leave the domain box (a splash over an open tank's wall): removed at the "
-        "next neighbour-list build, each removal logged and counted (diagnostics column n_outflow), or the run stops")
+        "next step start, each removal logged and counted (diagnostics column n_outflow), or the run stops")
     max_outflow: float = param(0.01, min=0.0, max=1.0,
                                help="the run stops when more than this fraction of the fluid particles has left the "
                                "domain (a leaking wall rather than a splash)")
