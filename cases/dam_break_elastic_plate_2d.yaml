@@ -41,7 +41,10 @@
 #   and passes by 0.5 s). The run stopped at 0.462 s: a splash climbed the right wall, went over
 #   its top (the tank is open, 0.6 m high) and fell out of the domain (x > 0.9 m), which the
 #   health check then treated as a failure. Since then such fluid is removed and counted
-#   (health.outflow, README); the run past 0.46 s is not repeated yet.
+#   (health.outflow, README): continued from 0.38 s to 0.55 s, 23 of 20 000 fluid particles went
+#   out (0.462 s on) and the plate kept creeping back, +0.0268 m at 0.52 s, lowest +0.0167 m at
+#   0.545 s: r = 0.664 (met) but still 0 turning points, so the recovery criterion FAILS: the 2D
+#   plate recovers without oscillating by 0.55 s.
 #   The measurements below ran without the contact force.
 # The gate: its lift reaches 15 g, and Adami's (g - a_w) term then gave the gate particles above
 #   the water's top corner a negative pressure that pulled the corner into the gate, which carried
