@@ -417,6 +417,9 @@ class Simulation:
     def _outside(self, x) -> np.ndarray:
         return np.any((x < self.domain_lo) | (x > self.domain_hi), axis=1)
 
+    def _domain_text(self) -> str:
+        return f"{[round(float(q), 6) for q in self.domain_lo]}..{[round(float(q), 6) for q in self.domain_hi]}"
+
     def _remove_outflow(self) -> None:
         """health.outflow = remove: owned fluid particles outside the domain box leave the run (a
         splash over the wall of an open tank would otherwise fall forever). At a step start, like
@@ -442,7 +445,7 @@ class Simulation:
         self.n_outflow += gone
         n_fluid = self.comm.allreduce_sum(int((s.ptype[: s.n_owned] == FLUID).sum())) + self.n_outflow
         g, xq, vq = min(firsts)
-        box = f"{[round(float(q), 6) for q in self.domain_lo]}..{[round(float(q), 6) for q in self.domain_hi]}"
+        box = self._domain_text()
         self.log.info(f"t = {self.t:.6g} s: {gone} fluid particle(s) left the domain {box} and were removed "
                       f"(first gid {g} at x = {xq}, v = {vq}); {self.n_outflow} of {n_fluid} so far "
                       f"(health.outflow = remove)")
@@ -893,7 +896,7 @@ class Simulation:
         if self.case.health.outflow == "remove" and (out & f).any():
             self._outflow_pending = True  # removed at the next step start (_remove_outflow)
             out &= ~f
-        problems.append((out, f"positions outside the domain {[round(float(q), 6) for q in self.domain_lo]}..{[round(float(q), 6) for q in self.domain_hi]}"))
+        problems.append((out, f"positions outside the domain {self._domain_text()}"))
         vlim = self.case.health.max_speed_factor * self.c0
         problems.append((f & ((s.v[:n] ** 2).sum(axis=1) > vlim * vlim), f"speed above {vlim:g} m/s (the sound speed): unstable"))
         for mask, what in problems:
