@@ -1,7 +1,8 @@
 """3D CPU benchmark: particle-steps per second (fluid-only and FSI) at 1 and 2 MPI ranks, and the
 memory per particle in 3D with the largest case that fits in 80 GB of GPU memory by that count.
 
-    python benchmarks/cpu_3d.py [--dp 0.0125] [--steps 10] [--ranks 1 2] [--json out.json]
+    python benchmarks/cpu_3d.py [--dp 0.0125] [--steps 10] [--settle 0] [--ranks 1 2] [--balance time]
+                                [--json out.json]
 
 Both runs are the 3D dam break of cases/dam_break_elastic_plate_3d.yaml at the coarse-tier
 geometry scaled to --dp (tank 0.8 x 0.2 x 0.6 m, water 0.2 x 0.2 x 0.4 m, gate 4 dp thick, the
@@ -9,7 +10,8 @@ plate two particles thick with its bending stiffness and mass per area kept, see
   * fluid: the same case without the plate (water, tank, gate);
   * fsi:   with the plate (sub-cycled, VEM + HPDC as in the case file).
 Each (run, ranks) pair is a separate process (mpiexec from PATH for 2 ranks, one Numba thread per
-rank), which builds the case, warms up (3 steps: compilation, first list builds), then times
+rank), which builds the case, warms up (3 steps: compilation, first list builds; then --settle
+steps, default 0, for the time-based slab balance to act: it needs 100+ steps), then times
 --steps steps. Particle-steps per second count all particles (walls included) per fluid step;
 the FSI figure includes the structure's sub-steps. The ratio 2 ranks / 1 rank is taken between
 processes of the same invocation (same machine state): quote ratios, not absolute numbers, on a
@@ -77,7 +79,7 @@ def worker(args):
 
     comm = world()
     fsi = args.run == "fsi"
-    case = load_case(CASE, Case, overrides(args.dp, fsi))
+    case = load_case(CASE, Case, overrides(args.dp, fsi) + [f"parallel.balance={args.balance}"])
     if not fsi:  # the same case without the plate
         m = to_mapping(case)
         m["structures"] = []
@@ -88,7 +90,7 @@ def worker(args):
     out = comm.bcast(out)
     sim = Simulation(case, out, comm=comm)
     sim.rates()
-    for _ in range(3):
+    for _ in range(3 + args.settle):
         sim.advance()
     comm.barrier()
     t0 = time.perf_counter()
@@ -100,6 +102,8 @@ def worker(args):
     n = s.n_owned
     res = {"run": args.run, "ranks": comm.size, "particles": sim.n_total, "steps": args.steps, "seconds": el,
            "particle_steps_per_s": sim.n_total * args.steps / el, "substeps": sim.substeps,
+           "settle": args.settle, "balance": case.parallel.balance, "rebalances": sim.rebalances,
+           "owned": comm.allgather(int(sim.store.n_owned)),
            "counts": {k: comm.allreduce_sum(int((s.ptype[:n] == t).sum())) for k, t in
                       (("fluid", FLUID), ("wall", WALL), ("solid", SOLID))}}
     if comm.size == 1:
@@ -128,7 +132,8 @@ def worker(args):
 
 
 def launch(run, ranks, args):
-    cmd = [sys.executable, __file__, "--worker", "--run", run, "--dp", str(args.dp), "--steps", str(args.steps)]
+    cmd = [sys.executable, __file__, "--worker", "--run", run, "--dp", str(args.dp), "--steps", str(args.steps),
+           "--settle", str(args.settle), "--balance", args.balance]
     if ranks > 1:
         cmd = [shutil.which("mpiexec") or "mpiexec", "-n", str(ranks)] + cmd
     env = dict(os.environ, NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1")
@@ -169,7 +174,12 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dp", type=float, default=0.0125)
     ap.add_argument("--steps", type=int, default=10)
+    ap.add_argument("--settle", type=int, default=0,
+                    help="steps after the warm-up and before the timing, for the time-based balance to move the "
+                    "cuts (it measures over parallel.balance_every = 50 steps, the first window not used): "
+                    "--settle 150 lets it rebalance twice")
     ap.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--balance", choices=["time", "count"], default="time", help="parallel.balance of the runs")
     ap.add_argument("--run", choices=["fluid", "fsi"], default="fluid", help=argparse.SUPPRESS)
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--json")
@@ -179,14 +189,16 @@ def main():
     res = {run: {r: launch(run, r, args) for r in args.ranks} for run in ("fluid", "fsi")}
     first = res["fsi"][args.ranks[0]]
     print(f"3D dam break, dp = {args.dp}: fluid-only {res['fluid'][args.ranks[0]]['particles']} particles, "
-          f"FSI {first['particles']} ({first['counts']}), {args.steps} timed steps, 1 thread per rank")
+          f"FSI {first['particles']} ({first['counts']}), {args.settle} settling + {args.steps} timed steps, "
+          f"1 thread per rank")
     for run in ("fluid", "fsi"):
         base = res[run][args.ranks[0]]["particle_steps_per_s"]
         for r in args.ranks:
             x = res[run][r]
             print(f"  {run:5s} {r} rank(s): {x['particle_steps_per_s'] / 1e6:7.4f} M particle-steps/s "
                   f"({x['seconds'] / args.steps:6.3f} s/step, {x['substeps']} structure sub-steps/step), "
-                  f"x{x['particle_steps_per_s'] / base:.2f} vs {args.ranks[0]} rank(s)")
+                  f"x{x['particle_steps_per_s'] / base:.2f} vs {args.ranks[0]} rank(s)"
+                  + (f"; owned {x['owned']}, {x['rebalances']} rebalance(s) ({x['balance']})" if r > 1 else ""))
     if 1 in args.ranks:
         mf, ms = res["fluid"][1]["memory"], res["fsi"][1]["memory"]
         print(f"  memory: store {ms['store_bytes_per_particle']:.0f} B/particle (largest fields: "

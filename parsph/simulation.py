@@ -23,7 +23,7 @@ from parsph.io import diagnostics, layout
 from parsph.io.writer import local_sets, read_state, remove_state, resolve_writer, write_state
 from parsph.log import Log, Progress
 from parsph.parallel.comm import SerialComm
-from parsph.parallel.decompose import Slabs, cost_histogram, default_axis
+from parsph.parallel.decompose import Slabs, cost_histogram, default_axis, time_factors
 from parsph.parallel.exchange import Halo
 from parsph.particles import generate
 from parsph.particles.fields import FIELDS, FLUID, SET_NAMES, SET_TYPES, SOLID, STATE_FIELDS, WALL
@@ -217,6 +217,7 @@ class Simulation:
         self.next_snapshot_time = 0.0
         self.restart_step = None
         self.n_outflow = 0  # fluid particles removed after leaving the domain (health.outflow)
+        self.n_stray = 0  # fluid particles removed for running faster than the sound speed (health.stray)
         self._outflow_pending = False  # the health check saw some: remove them at the next step start
         if restart is not None:
             self._load_checkpoint(restart, data)
@@ -266,6 +267,17 @@ class Simulation:
         self.builds = 0
         self.culled = 0  # pairs culled across thin plates at the last fluid evaluation
         self.rebalances = 0
+        # time-based balance (parallel.balance = time): compute seconds (step time less the time
+        # inside MPI calls) and particle cost summed over the steps of the current window. The
+        # first window (JIT compilation, start-up) is measured but not used
+        self._cost = 0.0  # this rank's particle cost since the last list build
+        self._win = [0.0, 0.0, 0]  # busy seconds, cost x steps, steps
+        self._win_used = False
+        self.busy_total = 0.0
+        # PARSPH_BALANCE_SKEW=rank:factor multiplies one rank's measured compute time (tests of the
+        # time-based balance: a deterministic "slow rank")
+        f = os.environ.get("PARSPH_BALANCE_SKEW")
+        self._skew = float(f.split(":")[1]) if f and int(f.split(":")[0]) == self.comm.rank else 1.0
         self._warned_dt = False
         # PARSPH_FAULT=rank:step raises an error on one rank (tests that a failing rank ends all ranks)
         f = os.environ.get("PARSPH_FAULT")
@@ -420,41 +432,77 @@ class Simulation:
     def _domain_text(self) -> str:
         return f"{[round(float(q), 6) for q in self.domain_lo]}..{[round(float(q), 6) for q in self.domain_hi]}"
 
+    def _too_fast(self, n: int) -> np.ndarray:
+        vlim = self.case.health.max_speed_factor * self.c0
+        return (self.store.v[:n] ** 2).sum(axis=1) > vlim * vlim
+
     def _remove_outflow(self) -> None:
-        """health.outflow = remove: owned fluid particles outside the domain box leave the run (a
-        splash over the wall of an open tank would otherwise fall forever). At a step start, like
-        the removal of expired wall groups, so the count changes between steps only; logged with
-        the first gid and position, counted in n_outflow (diagnostics, checkpoints); more than
-        health.max_outflow of the fluid gone stops the run (a leak, not a splash)."""
-        s = self.store
+        """Remove lost fluid particles at a step start (like the removal of expired wall groups, so
+        counts change between steps only), each kind logged with its first gid, position and
+        velocity and counted (diagnostics, checkpoints):
+
+        - health.outflow = remove: owned fluid particles outside the domain box (a splash over the
+          wall of an open tank would otherwise fall forever), n_outflow; more than
+          health.max_outflow of the fluid gone stops the run (a leak, not a splash);
+        - health.stray = remove: fluid particles faster than health.max_speed_factor x c_f, n_stray;
+          more than health.max_stray of the fluid stops the run as unstable. Why: in the 2D case-5
+          full tier (2026-12-15) one particle that had travelled inside the floor's wall layers
+          (snapshots 0.55-0.57 s: 3 dp below the surface, at 4.6 m/s, normal density) met the plate's clamped
+          root, went down beside it into the empty clamp box under the floor (density 353) and
+          reached the sound speed at t = 0.579 s: the speed check ended a 2-hour run. A
+          real instability makes many particles fast within a few checks; the cap (0.05 % by
+          default, 10 of case 5's 20 000) stops it with the health check's words."""
+        s, hc = self.store, self.case.health
         n = s.n_owned
         x = s.x[:n]
-        out = (s.ptype[:n] == FLUID) & self._outside(x) & np.isfinite(x).all(axis=1)
-        idx = np.flatnonzero(out)
-        gone = self.comm.allreduce_sum(int(idx.size))
+        fluid = (s.ptype[:n] == FLUID) & np.isfinite(x).all(axis=1) & np.isfinite(s.v[:n]).all(axis=1)
+        out = fluid & self._outside(x) if hc.outflow == "remove" else np.zeros(n, bool)
+        fast = fluid & ~out & self._too_fast(n) if hc.stray == "remove" else np.zeros(n, bool)
         self._outflow_pending = False
-        if not gone:
+        counts = self.comm.allreduce_sum(np.array([int(out.sum()), int(fast.sum())]))
+        if not counts.any():
             return
-        first = None
-        if idx.size:
-            i = idx[np.argmin(s.gid[idx])]
-            first = (int(s.gid[i]), [round(float(q), 6) for q in s.x[i]], [round(float(q), 6) for q in s.v[i]])
-        firsts = [f for f in self.comm.allgather(first) if f is not None]
-        s.remove_owned(idx)
-        self.n_total -= gone
-        self.n_outflow += gone
-        n_fluid = self.comm.allreduce_sum(int((s.ptype[: s.n_owned] == FLUID).sum())) + self.n_outflow
-        g, xq, vq = min(firsts)
+        firsts = []
+        for mask in (out, fast):
+            idx = np.flatnonzero(mask)
+            first = None
+            if idx.size:
+                i = idx[np.argmin(s.gid[idx])]
+                first = (int(s.gid[i]), [round(float(q), 6) for q in s.x[i]], [round(float(q), 6) for q in s.v[i]],
+                         float(s.rho[i]))
+            got = [f for f in self.comm.allgather(first) if f is not None]
+            firsts.append(min(got) if got else None)
+        s.remove_owned(np.flatnonzero(out | fast))
+        gone_out, gone_fast = int(counts[0]), int(counts[1])
+        self.n_total -= gone_out + gone_fast
+        self.n_outflow += gone_out
+        self.n_stray += gone_fast
+        n_fluid = self.comm.allreduce_sum(int((s.ptype[: s.n_owned] == FLUID).sum())) + self.n_outflow + self.n_stray
         box = self._domain_text()
-        self.log.info(f"t = {self.t:.6g} s: {gone} fluid particle(s) left the domain {box} and were removed "
-                      f"(first gid {g} at x = {xq}, v = {vq}); {self.n_outflow} of {n_fluid} so far "
-                      f"(health.outflow = remove)")
-        if self.n_outflow > self.case.health.max_outflow * n_fluid:
-            raise HealthError(f"health check failed at step {self.step}, t = {self.t:.6g} s: {self.n_outflow} of "
-                              f"{n_fluid} fluid particles ({100 * self.n_outflow / n_fluid:.2g} %) have left the domain "
-                              f"{box}, more than health.max_outflow = {self.case.health.max_outflow:g} (a leak or an "
-                              f"unstable run, not a splash); last removed first: set 'fluid', gid {g}, x = {xq}, "
-                              f"v = {vq}")
+        head = f"health check failed at step {self.step}, t = {self.t:.6g} s: "
+        if gone_out:
+            g, xq, vq, _ = firsts[0]
+            self.log.info(f"t = {self.t:.6g} s: {gone_out} fluid particle(s) left the domain {box} and were removed "
+                          f"(first gid {g} at x = {xq}, v = {vq}); {self.n_outflow} of {n_fluid} so far "
+                          f"(health.outflow = remove)")
+        if gone_fast:
+            g, xq, vq, rq = firsts[1]
+            vlim = hc.max_speed_factor * self.c0
+            self.log.warn(f"t = {self.t:.6g} s: {gone_fast} stray fluid particle(s) faster than {vlim:g} m/s (the "
+                          f"sound speed) removed (first gid {g} at x = {xq}, v = {vq}, rho = {rq:.6g}); "
+                          f"{self.n_stray} of {n_fluid} so far (health.stray = remove)")
+        if gone_out and self.n_outflow > hc.max_outflow * n_fluid:
+            g, xq, vq, _ = firsts[0]
+            raise HealthError(head + f"{self.n_outflow} of {n_fluid} fluid particles ({100 * self.n_outflow / n_fluid:.2g} "
+                              f"%) have left the domain {box}, more than health.max_outflow = {hc.max_outflow:g} (a "
+                              f"leak or an unstable run, not a splash); last removed first: set 'fluid', gid {g}, "
+                              f"x = {xq}, v = {vq}")
+        if gone_fast and self.n_stray > hc.max_stray * n_fluid:
+            g, xq, vq, rq = firsts[1]
+            raise HealthError(head + f"{self.n_stray} of {n_fluid} fluid particles ({100 * self.n_stray / n_fluid:.2g} %) "
+                              f"ran faster than {hc.max_speed_factor * self.c0:g} m/s (the sound speed), more than "
+                              f"health.max_stray = {hc.max_stray:g}: unstable; last removed first: set 'fluid', gid {g}, "
+                              f"x = {xq}, v = {vq}, rho = {rq:.6g}")
 
     # ------------------------------------------------------------------ state files
     def _load_checkpoint(self, path: str, data: dict) -> None:
@@ -489,6 +537,7 @@ class Simulation:
         self.next_snapshot_time = float(clock["next_snapshot_time"])
         self.bodies.dhgc_k = int(clock.get("dhgc_k", 0))
         self.n_outflow = int(clock.get("n_outflow", 0))
+        self.n_stray = int(clock.get("n_stray", 0))
         self.restart_step = self.step
         self.log.info(f"restarting from {path} at step {self.step}, t = {self.t:.6g} s")
 
@@ -550,7 +599,7 @@ class Simulation:
         path = os.path.join(d, layout.checkpoint_name(self.step))
         clock = {"time": self.t, "step": self.step, "snapshot_index": self.snapshot_index,
                  "next_snapshot_time": self.next_snapshot_time, "dhgc_k": self.bodies.dhgc_k,
-                 "n_outflow": self.n_outflow}
+                 "n_outflow": self.n_outflow, "n_stray": self.n_stray}
         write_state(path, self.comm, "checkpoint", local_sets(self.store, STATE_FIELDS), self._attrs("checkpoint"),
                     clock=clock, decomposition=self._decomposition(), writer=self.writer)
         if self.comm.rank == 0:
@@ -579,7 +628,7 @@ class Simulation:
         s.drop_ghosts()
         if self._at_step_start and self._motions_due_removal():  # particle counts change only between steps
             self._remove_expired_groups()
-        if self.case.health.outflow == "remove" and self._at_step_start:
+        if self._at_step_start and "remove" in (self.case.health.outflow, self.case.health.stray):
             self._remove_outflow()
         n = s.n_owned
         if not from_checkpoint:
@@ -590,6 +639,7 @@ class Simulation:
             s.xb[:n] = s.x[:n]
         self._maybe_rebalance()
         self.halo.migrate(s)
+        self._cost = self._particle_cost()
         # owned particles in (cell, gid) order in memory: neighbours are close in memory too
         s.permute_owned(self.cells.sort(s.xb[:s.n_owned], s.gid[:s.n_owned]))
         self.halo.build_ghosts(s)
@@ -605,19 +655,51 @@ class Simulation:
             self.bodies.rebuild(s, self.comm, self.halo)
         self.builds += 1
 
+    def _particle_cost(self) -> float:
+        n = self.store.n_owned
+        return float(np.where(self.store.ptype[:n] == FLUID, 1.0, self.case.parallel.wall_cost).sum())
+
+    def _waited(self) -> float:
+        return self.comm.waited + self.halo.waited
+
     def _maybe_rebalance(self) -> None:
+        """Move the slab cuts when the ranks' loads differ by more than parallel.imbalance.
+
+        balance = count: the load is the particle cost (fluid 1, others wall_cost), checked at
+        every build. balance = time: the load is each rank's compute time over the last
+        balance_every steps (Simulation.advance: step time less the time inside MPI calls, so a
+        rank's waiting for a slower one does not count); the new cuts split the cost histogram
+        weighted per rank by its measured seconds per unit of cost (decompose.time_factors). In
+        the 3D dam break's coarse tier the particle-count balance left rank 0 (floor, plate,
+        dense water) 1.3x busier than rank 1 (2026-12-15 profile, benchmarks/README.md).
+        Ownership changes what each rank computes, never a sum's order: results stay bitwise."""
         if self.comm.size == 1:
             return
         s, c = self.store, self.case
         n = s.n_owned
-        cost = float(np.where(s.ptype[:n] == FLUID, 1.0, c.parallel.wall_cost).sum())
-        costs = self.comm.allgather(cost)
-        mean = sum(costs) / len(costs)
-        if mean > 0 and max(costs) / mean > c.parallel.imbalance:
-            axis = self.slabs.axis
-            hist = self.comm.allreduce_sum(cost_histogram(self.slabs, s.xb[:n, axis], s.ptype[:n], c.parallel.wall_cost))
+        axis = self.slabs.axis
+        weight = 1.0
+        if c.parallel.balance == "time":
+            busy, cost, steps = self._win
+            if steps < c.parallel.balance_every:  # the same step count on every rank: a collective decision
+                return
+            self._win = [0.0, 0.0, 0]
+            if not self._win_used:  # the first window holds the JIT compilation
+                self._win_used = True
+                return
+            loads = self.comm.allgather((busy * self._skew, cost))
+            times = [b for b, _ in loads]
+            k = time_factors(times, [q for _, q in loads])
+            weight = float(k[self.comm.rank])
+        else:
+            times = self.comm.allgather(self._particle_cost())
+        mean = sum(times) / len(times)
+        if mean > 0 and max(times) / mean > c.parallel.imbalance:
+            hist = self.comm.allreduce_sum(weight * cost_histogram(self.slabs, s.xb[:n, axis], s.ptype[:n],
+                                                                   c.parallel.wall_cost))
             old = self.slabs.cuts.copy()
-            self.slabs.balance(np.asarray(hist))
+            # time: half way (decompose.Slabs.balance), the factors overrate a rank with little cost
+            self.slabs.balance(np.asarray(hist), step=0.5 if c.parallel.balance == "time" else 1.0)
             if not np.array_equal(old, self.slabs.cuts):
                 self.rebalances += 1
 
@@ -780,7 +862,18 @@ class Simulation:
 
     def advance(self) -> None:
         """One step: predictor-corrector (stepping.integrator) of everything with one time step,
-        or, when sub-cycling, of the fluid followed by the structures' sub-steps."""
+        or, when sub-cycling, of the fluid followed by the structures' sub-steps. Measures this
+        rank's compute time for the time-based balance (_maybe_rebalance)."""
+        t0, w0 = time.perf_counter(), self._waited()
+        cost = self._cost  # the cost this step started with (a build inside it may change it)
+        self._advance()
+        busy = time.perf_counter() - t0 - (self._waited() - w0)
+        self._win[0] += busy
+        self._win[1] += cost
+        self._win[2] += 1
+        self.busy_total += busy
+
+    def _advance(self) -> None:
         if self.device is not None:
             return self.device.advance()  # updates t, step, dt, substeps
         if self.subcycle:
@@ -898,7 +991,11 @@ class Simulation:
             out &= ~f
         problems.append((out, f"positions outside the domain {self._domain_text()}"))
         vlim = self.case.health.max_speed_factor * self.c0
-        problems.append((f & ((s.v[:n] ** 2).sum(axis=1) > vlim * vlim), f"speed above {vlim:g} m/s (the sound speed): unstable"))
+        fast = f & self._too_fast(n)
+        if self.case.health.stray == "remove" and fast.any():
+            self._outflow_pending = True  # removed at the next step start (_remove_outflow), capped there
+            fast[:] = False
+        problems.append((fast, f"speed above {vlim:g} m/s (the sound speed): unstable"))
         for mask, what in problems:
             idx = np.flatnonzero(mask)
             if idx.size:
@@ -951,7 +1048,7 @@ class Simulation:
                 out[f"probe{k}"] = mo.to_reference(np.asarray(out[f"probe{k}"], float), self.t)
         if self.has_fluid and self.bodies:
             out["min_fs_distance"], out["min_fs_position"] = dmin, where  # reduced already
-        out["n_outflow"] = self.n_outflow  # global already
+        out["n_outflow"], out["n_stray"] = self.n_outflow, self.n_stray  # global already
         return out
 
     def _find_probes(self, data) -> list[int]:
@@ -1077,10 +1174,14 @@ class Simulation:
         counts = self.comm.allgather(self.store.n_owned)
         moved = self.comm.allreduce_sum(self.halo.migrated)
         sent = self.comm.allreduce_sum(sum(self.halo.bytes.values()))
+        busy = self.comm.allgather(self.busy_total)
+        waited = self.comm.allgather(self._waited())
         b = self.slabs.bounds
-        self.log.info(f"decomposition along axis {self.slabs.axis}: cuts {[round(float(v), 6) for v in b[1:-1]]}, "
-                      f"owned per rank {counts}, {self.rebalances} rebalance(s), {moved} migration(s), "
-                      f"{self.builds} list builds, {sent / 1e6:.1f} MB sent between ranks")
+        self.log.info(f"decomposition along axis {self.slabs.axis} (balance: {self.case.parallel.balance}): cuts "
+                      f"{[round(float(v), 6) for v in b[1:-1]]}, owned per rank {counts}, {self.rebalances} rebalance(s), "
+                      f"{moved} migration(s), {self.builds} list builds, {sent / 1e6:.1f} MB sent between ranks; "
+                      f"compute s per rank {[round(v, 1) for v in busy]} (max / mean "
+                      f"{max(busy) / max(sum(busy) / len(busy), 1e-30):.2f}), in MPI calls {[round(v, 1) for v in waited]}")
 
     def _fail(self, msg: str | None) -> int:
         """Health failure: report (from the rank that saw it), keep the checkpoints, dump the bad state."""

@@ -347,6 +347,13 @@ class Health:
     max_outflow: float = param(0.01, min=0.0, max=1.0,
                                help="the run stops when more than this fraction of the fluid particles has left the "
                                "domain (a leaking wall rather than a splash)")
+    stray: Literal["remove", "stop"] = param(
+        "remove", help="fluid particles faster than max_speed_factor x the sound speed while few (a particle that "
+        "tunnelled into a wall and was shot out of it): removed at the next step start, each removal logged and "
+        "counted (diagnostics column n_stray), or the run stops as unstable at the first")
+    max_stray: float = param(0.0005, min=0.0, max=1.0,
+                             help="the run stops as unstable when more than this fraction of the fluid particles has "
+                             "been removed as strays (an instability, not a stray)")
 
 
 @dataclass(frozen=True)
@@ -358,8 +365,13 @@ class Run:
 @dataclass(frozen=True)
 class Parallel:
     axis: Optional[int] = param(None, min=0, max=2, help="slab axis; default the longest axis of the domain")
-    imbalance: float = param(1.1, min=1.0, help="rebalance the slabs when max rank cost / mean cost exceeds this "
-                             "(checked at every neighbour-list build)")
+    balance: Literal["time", "count"] = param(
+        "time", help="what the slab cuts balance: time = each rank's measured compute time (waits for other ranks "
+        "excluded), checked every balance_every steps; count = the particle cost (wall_cost), checked at every "
+        "neighbour-list build. Results are bitwise the same either way: only the speed differs")
+    balance_every: int = param(50, min=1, help="steps over which the time-based balance measures before it decides")
+    imbalance: float = param(1.1, min=1.0, help="rebalance the slabs when max / mean over the ranks (compute time, or "
+                             "particle cost with balance = count) exceeds this")
     wall_cost: float = param(0.3, min=0.0, help="cost of a wall particle relative to a fluid particle in the balance")
     writer: Literal["auto", "gather", "virtual", "mpio"] = param(
         "auto", help="HDF5 writer: mpio (one shared file, needs h5py built with MPI), virtual (per-rank files and "

@@ -1,12 +1,15 @@
 """The communicator: mpi4py's COMM_WORLD, or a serial stand-in with the same few methods.
 
 Only scalars go through collectives (dt, stop flags, diagnostics); particle data moves
-point-to-point between neighbouring slabs (``parallel.exchange``).
+point-to-point between neighbouring slabs (``parallel.exchange``). ``waited`` counts the seconds
+a rank spent inside collectives (mostly waiting for slower ranks): the time-based balance
+(``Simulation._maybe_rebalance``) takes it out of the rank's step time.
 """
 from __future__ import annotations
 
 import os
 import sys
+import time
 
 import numpy as np
 
@@ -14,6 +17,7 @@ import numpy as np
 class SerialComm:
     rank = 0
     size = 1
+    waited = 0.0
 
     def node_rank(self) -> int:
         return 0
@@ -54,6 +58,7 @@ class MPIComm:
         self.comm = comm
         self.rank = comm.Get_rank()
         self.size = comm.Get_size()
+        self.waited = 0.0  # seconds inside collectives
 
     def node_rank(self) -> int:
         """This rank's index among the ranks on its node (MPI shared-memory split): one GPU per rank."""
@@ -63,16 +68,28 @@ class MPIComm:
         return r
 
     def allreduce_max(self, x):
-        return self.comm.allreduce(x, op=self._MPI.MAX)
+        t0 = time.perf_counter()
+        r = self.comm.allreduce(x, op=self._MPI.MAX)
+        self.waited += time.perf_counter() - t0
+        return r
 
     def allreduce_min(self, x):
-        return self.comm.allreduce(x, op=self._MPI.MIN)
+        t0 = time.perf_counter()
+        r = self.comm.allreduce(x, op=self._MPI.MIN)
+        self.waited += time.perf_counter() - t0
+        return r
 
     def allreduce_sum(self, x):
-        return self.comm.allreduce(x, op=self._MPI.SUM)
+        t0 = time.perf_counter()
+        r = self.comm.allreduce(x, op=self._MPI.SUM)
+        self.waited += time.perf_counter() - t0
+        return r
 
     def any(self, flag: bool) -> bool:
-        return bool(self.comm.allreduce(bool(flag), op=self._MPI.LOR))
+        t0 = time.perf_counter()
+        r = bool(self.comm.allreduce(bool(flag), op=self._MPI.LOR))
+        self.waited += time.perf_counter() - t0
+        return r
 
     def bcast(self, obj, root=0):
         return self.comm.bcast(obj, root=root)
@@ -81,10 +98,15 @@ class MPIComm:
         return self.comm.gather(obj, root=root)
 
     def allgather(self, obj):
-        return self.comm.allgather(obj)
+        t0 = time.perf_counter()
+        r = self.comm.allgather(obj)
+        self.waited += time.perf_counter() - t0
+        return r
 
     def barrier(self):
+        t0 = time.perf_counter()
         self.comm.Barrier()
+        self.waited += time.perf_counter() - t0
 
     def abort(self, code: int = 1):
         sys.stdout.flush()

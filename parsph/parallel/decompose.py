@@ -4,8 +4,10 @@ Rank r owns the particles whose build position xb lies in [bounds[r], bounds[r+1
 ``axis`` (bounds[0] = -inf, bounds[-1] = +inf). Cuts sit on a fixed global grid of columns
 (origin = domain lower corner, width = neighbour-list radius / SUB), every slab is at least SUB
 columns (one list radius) wide, so a rank's ghosts (particles within one list radius of its
-slab) all belong to its two neighbours. The cuts split the total cost (particles weighted by
-type) as evenly as the column grid allows.
+slab) all belong to its two neighbours. The cuts split the total cost as evenly as the column
+grid allows: particles weighted by type (``cost_histogram``), and in the time-based balance
+(``parallel.balance: time``) each rank's particles further weighted by that rank's measured
+seconds per unit of cost (``time_factors``).
 """
 from __future__ import annotations
 
@@ -43,8 +45,15 @@ class Slabs:
     def columns(self, coord: np.ndarray) -> np.ndarray:
         return np.clip(np.floor((coord - self.origin) / self.cs).astype(np.int64), 0, self.ncol - 1)
 
-    def balance(self, hist: np.ndarray) -> None:
-        """Place the cuts so that each slab holds about 1/nranks of the cost histogram (per column)."""
+    def balance(self, hist: np.ndarray, step: float = 1.0) -> None:
+        """Place the cuts so that each slab holds about 1/nranks of the cost histogram (per column),
+        or move them the fraction ``step`` of the way there (rounded away from the old cuts).
+
+        The time-based balance moves half way: its per-rank factors (``time_factors``) take a
+        rank's time as proportional to its cost, but a fixed per-step overhead (Python, kernel
+        launches) makes a rank with little cost look dear per unit, and full moves then
+        oscillate (measured on the 2D smoke case, 2026-12-15); half moves converge to the
+        equal-time cut (tests/unit/test_decompose.py)."""
         p = self.nranks
         if p == 1:
             return
@@ -59,9 +68,29 @@ class Slabs:
         for r in range(1, p):
             c = int(np.searchsorted(cum, total * r / p, side="left")) + 1
             cuts[r] = min(max(c, cuts[r - 1] + SUB), self.ncol - (p - r) * SUB)  # every slab >= SUB columns
+        if step < 1.0:  # old + step (new - old), rounded away from old; still ordered, still >= SUB wide
+            d = cuts - self.cuts
+            cuts = self.cuts + np.sign(d) * np.ceil(np.abs(d) * step).astype(np.int64)
         self.cuts = cuts
 
 
 def cost_histogram(slabs: Slabs, coord: np.ndarray, ptype: np.ndarray, wall_cost: float) -> np.ndarray:
     w = np.where(ptype == FLUID, 1.0, wall_cost)
     return np.bincount(slabs.columns(coord), weights=w, minlength=slabs.ncol)
+
+
+def time_factors(busy: list[float], cost: list[float]) -> np.ndarray:
+    """Seconds per unit of particle cost on each rank, from the compute time ``busy`` each rank
+    measured over the same steps and its particle cost ``cost`` summed over those steps.
+
+    The time-based balance weighs each rank's cost histogram with its factor: the particles a
+    rank owns are assumed to cost what they cost it, so a rank whose particles are dearer (dense
+    interior fluid, a structure, thin-plate culling, a slower node) gets a narrower slab. A rank
+    without particles (cost 0) has no measurement: it gets the mean factor of the others."""
+    busy = np.asarray(busy, dtype=np.float64)
+    cost = np.asarray(cost, dtype=np.float64)
+    have = cost > 0
+    k = np.zeros(len(busy))
+    k[have] = busy[have] / cost[have]
+    k[~have] = k[have].mean() if have.any() else 1.0
+    return k

@@ -21,8 +21,16 @@ from parsph.particles.fields import FIELDS
 GHOST_FIELDS = ("gid", "ptype", "x", "xb", "v", "vw", "rho", "p", "m", "mf", "vbar", "X", "V0", "body", "fixed", "tT", "wn")
 
 
+_COLS: dict = {}
+
+
 def _cols(store, name) -> int:
-    return int(np.prod(FIELDS[name].shape(1, store.dim)[1:], dtype=np.int64))
+    """Values per particle of field ``name`` (cached: the packing runs at every ghost refresh)."""
+    key = (name, store.dim)
+    c = _COLS.get(key)
+    if c is None:
+        c = _COLS[key] = int(np.prod(FIELDS[name].shape(1, store.dim)[1:], dtype=np.int64))
+    return c
 
 
 def _pack(store, names, idx) -> np.ndarray:
@@ -51,6 +59,7 @@ class Halo:
         self.bytes = {"migrate": 0, "ghost_build": 0, "refresh": 0}
         self.migrated = 0
         self.seconds = {"migrate": 0.0, "ghost_build": 0.0, "refresh": 0.0}
+        self.waited = 0.0  # seconds inside the point-to-point calls (transfer and waiting for the neighbour)
         if self.size > 1:
             from mpi4py import MPI
 
@@ -61,16 +70,20 @@ class Halo:
     # -------------------------------------------------------------- primitives
     def _counts(self, n_to_left: int, n_to_right: int) -> tuple[int, int]:
         """(from left, from right)."""
+        t0 = time.perf_counter()
         from_right = self.c.sendrecv(n_to_left, dest=self.left, sendtag=11, source=self.right, recvtag=11)
         from_left = self.c.sendrecv(n_to_right, dest=self.right, sendtag=12, source=self.left, recvtag=12)
+        self.waited += time.perf_counter() - t0
         return from_left or 0, from_right or 0
 
     def _swap(self, to_left: np.ndarray, to_right: np.ndarray, n_from_left: int, n_from_right: int, phase: str):
         tail = to_left.shape[1:]
         rl = np.empty((n_from_left,) + tail, to_left.dtype)
         rr = np.empty((n_from_right,) + tail, to_left.dtype)
+        t0 = time.perf_counter()
         self.c.Sendrecv(to_left, dest=self.left, sendtag=21, recvbuf=rr, source=self.right, recvtag=21)
         self.c.Sendrecv(to_right, dest=self.right, sendtag=22, recvbuf=rl, source=self.left, recvtag=22)
+        self.waited += time.perf_counter() - t0
         self.bytes[phase] += to_left.nbytes + to_right.nbytes
         return rl, rr
 
@@ -105,9 +118,7 @@ class Halo:
             il = np.flatnonzero(own < self.rank)
             ir = np.flatnonzero(own > self.rank)
             got = self._send_particles(store, names, il, ir, "migrate")
-            store.remove_owned(np.concatenate([il, ir]))
-            for d in got:
-                store.append(d, owned=True)
+            store.remove_owned(np.concatenate([il, ir]), add=got)
             moved_total += len(il) + len(ir)
             self.migrated += len(il) + len(ir)
             if not self.comm.any(len(il) + len(ir) > 0):
@@ -126,8 +137,7 @@ class Halo:
         self.send_right = np.flatnonzero(c >= hi - self.r_list) if self.rank < self.size - 1 else np.zeros(0, np.int64)
         dl, dr = self._send_particles(store, GHOST_FIELDS, self.send_left, self.send_right, "ghost_build")
         self.n_left, self.n_right = len(dl["gid"]), len(dr["gid"])
-        store.append(dl, owned=False)
-        store.append(dr, owned=False)
+        store.append([dl, dr], owned=False)
         # per particle type: the sender's subset of each send list and the receiver's ghost rows,
         # in the same order, so a refresh can carry one type only
         pt = store.ptype

@@ -49,6 +49,10 @@ class ParticleStore:
     def permute_owned(self, order: np.ndarray) -> None:
         """Reorder the owned particles by ``order`` (a permutation of 0..n_owned-1); ghosts stay."""
         n = self.n_owned
+        if n == self.n:  # no ghosts (the list build's case): one gather per field, no copy back
+            for k, a in self.arrays.items():
+                self.arrays[k] = a[order]
+            return
         for a in self.arrays.values():
             a[:n] = a[:n][order]
 
@@ -61,27 +65,39 @@ class ParticleStore:
         """Copies of every field of particles ``idx``."""
         return {k: a[idx] for k, a in self.arrays.items()}
 
-    def remove_owned(self, idx: np.ndarray) -> None:
-        """Delete owned particles ``idx`` (no ghosts may be present)."""
+    def remove_owned(self, idx: np.ndarray, add: list[dict[str, np.ndarray]] = ()) -> None:
+        """Delete owned particles ``idx`` (no ghosts may be present) and append the owned
+        particles of the dicts ``add`` (fields not given are zero), one copy of each field
+        (migration: what leaves and what arrives)."""
+        add = [d for d in add if len(d["gid"])]
+        if len(idx) == 0 and not add:
+            return
+        if self.n != self.n_owned:
+            raise RuntimeError("remove owned particles before the ghosts are appended")
         keep = np.ones(self.n, bool)
         keep[idx] = False
         for k, a in self.arrays.items():
-            self.arrays[k] = a[keep]
+            f = FIELDS[k]
+            parts = [a[keep]] + [(d[k] if k in d else np.zeros(f.shape(len(d["gid"]), self.dim), f.dtype)).astype(
+                f.dtype, copy=False) for d in add]
+            self.arrays[k] = np.concatenate(parts) if add else parts[0]
         self.n_owned = self.n
 
-    def append(self, data: dict[str, np.ndarray], owned: bool) -> None:
-        """Append particles (every field not given is zero); owned ones only before any ghost."""
-        m = len(data["gid"])
-        if m == 0:
+    def append(self, data: dict[str, np.ndarray] | list[dict[str, np.ndarray]], owned: bool) -> None:
+        """Append particles (every field not given is zero), of one dict or of several in order
+        (one copy of each field); owned ones only before any ghost."""
+        add = [d for d in ([data] if isinstance(data, dict) else data) if len(d["gid"])]
+        if not add:
             return
         if owned and self.n != self.n_owned:
             raise RuntimeError("append owned particles before the ghosts")
         for k, a in self.arrays.items():
             f = FIELDS[k]
-            extra = data[k] if k in data else np.zeros(f.shape(m, self.dim), f.dtype)
-            self.arrays[k] = np.concatenate([a, extra.astype(f.dtype, copy=False)])
+            extra = [(d[k] if k in d else np.zeros(f.shape(len(d["gid"]), self.dim), f.dtype)).astype(f.dtype, copy=False)
+                     for d in add]
+            self.arrays[k] = np.concatenate([a] + extra)
         if owned:
-            self.n_owned += m
+            self.n_owned += sum(len(d["gid"]) for d in add)
 
     def nbytes(self) -> int:
         return sum(a.nbytes for a in self.arrays.values())

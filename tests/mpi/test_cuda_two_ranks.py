@@ -70,7 +70,7 @@ structures:
     hourglass: {kind: dynamic}
     clamps:
       - {lo: [0.1, -0.05], hi: [0.2, 0.0]}
-parallel: {axis: 1, imbalance: 1.01}
+parallel: {axis: 1, imbalance: 1.01, balance: count}
 time: {end: 1.0, max_steps: %d}
 output: {snapshot_every: 1.0, diagnostics_every: 4, progress_every: 0.0}
 health: {every: 4}

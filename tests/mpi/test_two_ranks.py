@@ -21,9 +21,13 @@ from parsph.particles.fields import STATE_FIELDS
 MPIEXEC = shutil.which("mpiexec")
 pytestmark = [pytest.mark.two_ranks, pytest.mark.skipif(MPIEXEC is None, reason="mpiexec not on PATH")]
 SMOKE = CASES / "smoke_2d.yaml"
-# slabs along x so that the collapsing column crosses the cut; a tight balance threshold so that
-# the cut moves during the run
-DECOMP = ["--set", "parallel.axis=0", "--set", "parallel.imbalance=1.02", "--set", "time.end=0.2"]
+# slabs along x so that the collapsing column crosses the cut; the particle-count balance with a
+# tight threshold so that the cut moves during the run, reproducibly (the time-based balance
+# moves it by measured times: test_time_balance_narrows_the_slow_ranks_slab)
+# the structure tests below place the cut through a structure by the particle-count balance too
+COUNT = ["--set", "parallel.balance=count"]
+SLABS_X = ["--set", "parallel.axis=0", "--set", "parallel.imbalance=1.02", "--set", "time.end=0.2"]
+DECOMP = SLABS_X + COUNT
 
 
 def env():
@@ -178,7 +182,7 @@ def run_case(case, args, out, ranks):
 def test_structure_two_ranks_bitwise(tmp_path):
     """The cantilever plate cut by the slab boundary (slabs along x, the plate's axis)."""
     case = CASES / "cantilever_plate_2d.yaml"
-    args = ["--set", "particles.dp=0.005", "--set", "time.end=0.05", "--set", "parallel.axis=0"]
+    args = ["--set", "particles.dp=0.005", "--set", "time.end=0.05", "--set", "parallel.axis=0", *COUNT]
 
     def run(out, ranks):
         return run_case(case, args, out, ranks)
@@ -209,7 +213,7 @@ def test_fsi_two_ranks_bitwise(tmp_path):
     the collective writes (it hung there once)."""
     case = CASES / "fsi_smoke_2d.yaml"
     args = ["--set", "parallel.axis=0", "--set", "parallel.wall_cost=5", "--set", "fluid.vem=true",
-            "--set", "fluid.hpdc=true"]
+            "--set", "fluid.hpdc=true", *COUNT]
 
     def run(out, ranks):
         return run_case(case, args, out, ranks)
@@ -236,7 +240,8 @@ def test_thin_plate_two_ranks_bitwise(tmp_path):
     pairs across the plate and the one-sided boundary use only owned and ghost data, so the state
     is identical to the last bit (parsph.fsi.thin: the decision is ordered by gid)."""
     case = CASES / "thin_plate_two_levels_2d.yaml"
-    args = ["--set", "parallel.axis=0", "--set", "time.end=0.03", "--set", "fluid.vem=true", "--set", "fluid.hpdc=true"]
+    args = ["--set", "parallel.axis=0", "--set", "time.end=0.03", "--set", "fluid.vem=true", "--set", "fluid.hpdc=true",
+            *COUNT]
     r1 = run_case(case, args, tmp_path / "one", 1)
     assert r1.returncode == 0, r1.stderr
     r2 = run_case(case, args, tmp_path / "two", 2)
@@ -260,7 +265,7 @@ def test_carried_clamp_two_ranks_bitwise(tmp_path):
 
     case = tmp_path / "case.yaml"
     case.write_text(MOUNTED_ROLLING_TANK)
-    args = ["--set", "parallel.axis=0", "--set", "time.end=0.02"]
+    args = ["--set", "parallel.axis=0", "--set", "time.end=0.02", *COUNT]
     r1 = run_case(case, args, tmp_path / "one", 1)
     assert r1.returncode == 0, r1.stderr
     r2 = run_case(case, args, tmp_path / "two", 2)
@@ -294,3 +299,25 @@ def test_outflow_removal_on_two_ranks_equals_one_rank(tmp_path):
     _, c1, _ = read_state(str(newest(outs[0])))
     _, c2, _ = read_state(str(newest(outs[1])))
     assert c1["n_outflow"] == c2["n_outflow"] >= 1
+
+
+@pytest.mark.parametrize("slow", [0, 1])
+def test_time_balance_narrows_the_slow_ranks_slab(one_rank, tmp_path, slow):
+    """parallel.balance = time (the default imbalance gate 1.1): one rank's measured compute time
+    made 4x what it is (PARSPH_BALANCE_SKEW, a deterministic slow rank): the cut moves until that
+    rank owns a small share of the particles, in either direction, and the state stays bit for
+    bit the 1-rank state (ownership never changes a sum's order)."""
+    out = tmp_path / "two"
+    args = ["--set", "parallel.axis=0", "--set", "time.end=0.2", "--set", "parallel.balance=time",
+            "--set", "parallel.balance_every=20"]
+    r = parsph(out, *args, ranks=2, extra_env={"PARSPH_BALANCE_SKEW": f"{slow}:4"})
+    assert r.returncode == 0, r.stderr
+    m = re.search(r"\(balance: time\): cuts \[[-0-9.e]+\], owned per rank \[(\d+), (\d+)\], (\d+) rebalance", r.stdout)
+    assert m, r.stdout
+    owned = [int(m.group(1)), int(m.group(2))]
+    assert int(m.group(3)) >= 1
+    # the count balance ends this run near half and half ([264, 328] with DECOMP); with rank 1 4x
+    # slow the time balance ended at [534, 58] in 4 runs of 4 (2026-12-15; a fixed per-step
+    # overhead keeps the slow rank from any share where its time could match)
+    assert owned[slow] < 0.25 * sum(owned), r.stdout
+    assert_identical(newest(one_rank), newest(out))

@@ -219,7 +219,7 @@ def test_dam_break_3d_two_ranks_bitwise_equal_one_rank(tmp_path):
     env = dict(os.environ, NUMBA_NUM_THREADS="1")
     env.pop("PARSPH_NO_MPI", None)
     args = [str(DAM), *DAM_CI, "--set", "time.max_steps=30", "--set", "parallel.axis=0",
-            "--set", "parallel.imbalance=1.02", "--quiet"]
+            "--set", "parallel.imbalance=1.02", "--set", "parallel.balance=count", "--quiet"]
     outs = {}
     for ranks in (1, 2):
         out = tmp_path / f"r{ranks}"

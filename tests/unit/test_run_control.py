@@ -80,14 +80,15 @@ def test_non_finite_positions_stop_before_the_neighbour_search(tmp_path, smoke_c
 
 
 def test_health_check_stops_an_unstable_run(tmp_path, smoke_case, capsys):
-    # with the default health.outflow = remove the exploding fluid leaves the domain first and
-    # the outflow cap stops the run, in the health check's words
+    # with the defaults (health.outflow, health.stray = remove) the exploding fluid's fast
+    # particles are removed as strays and the stray cap stops the run, in the health check's words
     rc = run_parsph(smoke_case, "--out", tmp_path / "bad0", "--quiet", "--set", "time.dt_fixed=0.004")
     err = capsys.readouterr().err
-    assert rc == 3 and "health check failed at step" in err and "have left the domain" in err
+    assert rc == 3 and "health check failed at step" in err and "health.max_stray" in err and "unstable" in err
     assert "set 'fluid', gid" in err and "Traceback" not in err
     out = tmp_path / "bad"
-    rc = run_parsph(smoke_case, "--out", out, "--quiet", "--set", "time.dt_fixed=0.004", "--set", "health.outflow=stop")
+    rc = run_parsph(smoke_case, "--out", out, "--quiet", "--set", "time.dt_fixed=0.004", "--set", "health.outflow=stop",
+                    "--set", "health.stray=stop")
     assert rc == 3
     err = capsys.readouterr().err
     assert "health check failed at step" in err and "set 'fluid', gid" in err and "Traceback" not in err
@@ -251,6 +252,49 @@ def test_more_outflow_than_max_outflow_stops_the_run_as_a_leak(tmp_path, smoke_c
     assert "health.max_outflow = 0.01" in err
     assert "Traceback" not in err
     assert json.loads((out / "status.json").read_text())["state"] == "failed"
+
+
+def test_a_stray_fluid_particle_is_removed_and_many_stop_the_run(tmp_path, smoke_case, capsys):
+    """health.stray = remove (the default): a fluid particle faster than the sound speed (here
+    given 1.5 c_f by hand) is not a failure at the health check; it is removed at the next step
+    start, logged with its gid, counted (n_stray, in the diagnostics and the checkpoint clock),
+    and the run goes on; more than health.max_stray of the fluid so removed stops the run as
+    unstable. health.stray = stop keeps the strict check."""
+    from parsph.config.load import load_case
+    from parsph.config.schema import Case
+    from parsph.simulation import HealthError, Simulation
+
+    case = load_case(smoke_case, Case, ["health.max_stray=0.02"])  # 4 of the smoke case's 200 fluid
+    sim = Simulation(case, str(tmp_path / "run"))
+    s = sim.store
+    fluid = np.flatnonzero(s.ptype[: s.n_owned] == 0)
+    k = int(fluid[7])
+    gid = int(s.gid[k])
+    s.v[k] = [1.5 * sim.c0, 0.0]
+    n0 = len(fluid)
+    assert sim.health_check() is None and sim._outflow_pending
+    sim.advance()
+    err = capsys.readouterr().err
+    assert "1 stray fluid particle(s) faster than" in err and f"first gid {gid}" in err
+    assert sim.n_stray == 1 and gid not in set(s.gid[: s.n_owned].tolist())
+    assert int((sim.store.ptype[: sim.store.n_owned] == 0).sum()) == n0 - 1
+    assert sim.diagnostics()["n_stray"] == 1
+    os.makedirs(tmp_path / "run" / "checkpoints")
+    sim.write_checkpoint()
+    clock, _ = state(newest(tmp_path / "run"))
+    assert clock["n_stray"] == 1
+    sim.advance()  # nothing pending: nothing removed
+    assert sim.n_stray == 1
+    # 5 at once (5 of 200 > 0.02): the removal stops the run
+    sim2 = Simulation(case, str(tmp_path / "run2"))
+    f2 = np.flatnonzero(sim2.store.ptype[: sim2.store.n_owned] == 0)
+    sim2.store.v[f2[:5]] = [1.5 * sim2.c0, 0.0]
+    assert sim2.health_check() is None
+    with pytest.raises(HealthError, match=r"5 of 200 fluid particles .* health.max_stray = 0.02: unstable"):
+        sim2.advance()
+    strict = Simulation(load_case(smoke_case, Case, ["health.stray=stop"]), str(tmp_path / "run3"))
+    strict.store.v[k] = [1.5 * strict.c0, 0.0]
+    assert "the sound speed): unstable" in strict.health_check()
 
 
 def test_outflow_stop_keeps_the_strict_health_check(tmp_path, smoke_case, capsys):
