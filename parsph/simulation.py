@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from parsph import backend
-from parsph.boundary import walls
+from parsph.boundary import guard, walls
 from parsph.config.load import ConfigError, dump_yaml, to_mapping
 from parsph.fluid import divergence, eos, noise, wcsph
 from parsph.fsi import coupling, thin
@@ -218,6 +218,10 @@ class Simulation:
         self.restart_step = None
         self.n_outflow = 0  # fluid particles removed after leaving the domain (health.outflow)
         self.n_stray = 0  # fluid particles removed for running faster than the sound speed (health.stray)
+        # walls.guard = reflect: the faces of the fixed tanks (boundary.guard), reflections so far on this rank
+        self.guard_faces, self.guard_skipped = (guard.faces(case) if case.walls.guard == "reflect" and self.has_fluid
+                                                else (np.zeros((0, guard.COLS)), []))
+        self.n_guarded = 0
         self._outflow_pending = False  # the health check saw some: remove them at the next step start
         if restart is not None:
             self._load_checkpoint(restart, data)
@@ -538,6 +542,7 @@ class Simulation:
         self.bodies.dhgc_k = int(clock.get("dhgc_k", 0))
         self.n_outflow = int(clock.get("n_outflow", 0))
         self.n_stray = int(clock.get("n_stray", 0))
+        self.n_guarded = int(clock.get("n_guarded", 0)) if self.comm.rank == 0 else 0  # a global count, kept on rank 0
         self.restart_step = self.step
         self.log.info(f"restarting from {path} at step {self.step}, t = {self.t:.6g} s")
 
@@ -599,7 +604,8 @@ class Simulation:
         path = os.path.join(d, layout.checkpoint_name(self.step))
         clock = {"time": self.t, "step": self.step, "snapshot_index": self.snapshot_index,
                  "next_snapshot_time": self.next_snapshot_time, "dhgc_k": self.bodies.dhgc_k,
-                 "n_outflow": self.n_outflow, "n_stray": self.n_stray}
+                 "n_outflow": self.n_outflow, "n_stray": self.n_stray,
+                 "n_guarded": self.comm.allreduce_sum(self.n_guarded)}
         write_state(path, self.comm, "checkpoint", local_sets(self.store, STATE_FIELDS), self._attrs("checkpoint"),
                     clock=clock, decomposition=self._decomposition(), writer=self.writer)
         if self.comm.rank == 0:
@@ -654,6 +660,12 @@ class Simulation:
         if self.bodies:
             self.bodies.rebuild(s, self.comm, self.halo)
         self.builds += 1
+
+    def _guard(self, n: int) -> None:
+        """walls.guard = reflect: fluid behind a fixed tank face goes back across it (boundary.guard)."""
+        if len(self.guard_faces):
+            s = self.store
+            self.n_guarded += int(guard.guard(s.x, s.v, s.ptype, n, self.guard_faces))
 
     def _particle_cost(self) -> float:
         n = self.store.n_owned
@@ -897,6 +909,7 @@ class Simulation:
         self.rates()
         integrator.correct(s.x, s.v, s.rho, s.x0, s.v0, s.rho0, s.a, s.drho, s.ptype, s.fixed, n, dt)
         self._divergence_stage("correct", dt)
+        self._guard(n)
         self._apply_motions(self.t + dt)
         if self.bodies and self.has_fluid and dt > 0 and self.case.fsi.structure_acceleration:
             rows = self.solid_rows[self.solid_rows < n]
@@ -934,6 +947,7 @@ class Simulation:
         integrator.correct(s.x, s.v, s.rho, s.x0, s.v0, s.rho0, s.a, s.drho, s.ptype, s.fixed, n, dt,
                            integrator.FLUID_ONLY)
         self._divergence_stage("correct", dt)
+        self._guard(n)
         self._apply_motions(self.t + dt)
         if self.bodies:
             rows = self.solid_rows[self.solid_rows < n]
@@ -1049,6 +1063,7 @@ class Simulation:
         if self.has_fluid and self.bodies:
             out["min_fs_distance"], out["min_fs_position"] = dmin, where  # reduced already
         out["n_outflow"], out["n_stray"] = self.n_outflow, self.n_stray  # global already
+        out["n_guarded"] = self.comm.allreduce_sum(self.n_guarded)
         return out
 
     def _find_probes(self, data) -> list[int]:
@@ -1106,6 +1121,9 @@ class Simulation:
             log.info(f"  multi-rate: fluid step at most {self.added_mass_dt:.3e} s while wetted (fsi.added_mass_limit = "
                      f"{f.added_mass_limit:g} of mu / (rho_f c_f), fsi.interface_limit = {f.interface_limit:g} over "
                      f"omega_i, for the lightest structure)")
+        if c.walls.guard == "reflect" and self.has_fluid:
+            log.info(f"  walls.guard = reflect: {len(self.guard_faces)} faces of fixed tanks guarded"
+                     + (f"; moving tank(s) {', '.join(self.guard_skipped)} not guarded" if self.guard_skipped else ""))
         if self.has_fluid and c.walls.continuity != "wall":
             n_face = comm.allreduce_sum(int(np.any(self.store.wn[: self.store.n_owned] != 0.0, axis=1).sum()))
             log.info(f"  walls.continuity = {c.walls.continuity}: {n_face} tank wall particles mirror the fluid's "

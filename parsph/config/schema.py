@@ -164,6 +164,11 @@ class Walls:
         "front) is kept out of it; faces: the same at every face (side walls too); wall: the wall's own velocity "
         "everywhere (Adami 2012). Edges, corners, wall boxes, clamp walls and moving tanks always use the wall's "
         "velocity. parsph.boundary.walls, 'Impermeable tank faces', has the measurements")
+    guard: Literal["none", "reflect"] = param(
+        "none", help="reflect: a fluid particle behind a fixed tank's inner face (by at most half the wall's "
+        "thickness) is mirrored back across it at the end of each fluid step, its velocity into the wall removed "
+        "(an inelastic collision with the face; fluid that slipped between the wall's first rows is not pushed out "
+        "by Adami's pressure). Experimental, off by default: parsph.boundary.guard")
     tanks: tuple[Tank, ...] = param((), help="tanks: wall layers around an inner box")
     boxes: tuple[WallBox, ...] = param((), help="boxes filled with wall particles")
     motions: tuple[WallMotion, ...] = param((), help="prescribed rigid motions of tanks or wall boxes")

@@ -406,6 +406,9 @@ class DeviceStepper:
             self.no_plates = (cuda.device_array((1, dim)), cuda.device_array((1, dim)), cuda.to_device(np.zeros(n)),
                               cuda.device_array((1, 2)), cuda.device_array((1, 2, dim)))
         self.cnbr = None  # the culled list's buffer (thin plates), sized to the full list's capacity
+        # walls.guard: the faces, and the reflections since the last download (added to sim.n_guarded there)
+        self.guard_faces = cuda.to_device(sim.guard_faces) if len(sim.guard_faces) else None
+        self.guard_count = cuda.to_device(np.zeros(1, np.int64))
         self.cells = DeviceCells(sim.cells.origin, sim.cells.cs, sim.r_list, dim)
         self.bodies = [DeviceBody(b, s, dim) for b in sim.bodies.list if b.n_own > 0]
         self.dhgc_k = sim.bodies.dhgc_k
@@ -436,6 +439,10 @@ class DeviceStepper:
         for k, a in self.d.items():
             s.arrays[k][...] = a.copy_to_host()
         sim.culled = self.culled
+        hits = int(self.guard_count.copy_to_host()[0])
+        if hits:
+            sim.n_guarded += hits
+            self.guard_count = cuda.to_device(np.zeros(1, np.int64))
         for db in self.bodies:
             idx = db.idx.copy_to_host()
             own, n = idx[: db.n], db.n
@@ -780,6 +787,8 @@ class DeviceStepper:
         K.launch(K.k_correct, n, d["x"], d["v"], d["rho"], d["x0"], d["v0"], d["rho0"], d["a"], d["drho"],
                  d["ptype"], d["fixed"], n, dt, hdt, K.BOTH)
         self._stage(2, dt)
+        if self.guard_faces is not None:  # as Simulation._guard
+            K.launch(K.k_guard, n, d["x"], d["v"], d["ptype"], n, self.guard_faces, self.guard_count)
         self.apply_motions(sim.t + dt)
         if sim.bodies and sim.has_fluid and dt > 0 and sim.case.fsi.structure_acceleration:
             for db in self.bodies:
@@ -808,6 +817,8 @@ class DeviceStepper:
         K.launch(K.k_correct, n, d["x"], d["v"], d["rho"], d["x0"], d["v0"], d["rho0"], d["a"], d["drho"],
                  d["ptype"], d["fixed"], n, dt, hdt, F)
         self._stage(2, dt)
+        if self.guard_faces is not None:  # as Simulation._guard
+            K.launch(K.k_guard, n, d["x"], d["v"], d["ptype"], n, self.guard_faces, self.guard_count)
         self.apply_motions(sim.t + dt)
         if sim.bodies:  # on every rank: the sub-steps exchange halos and reduce the structure step
             for db in self.bodies:

@@ -56,7 +56,7 @@ import sys
 
 from numba import cuda, int64
 
-from parsph.boundary import motion, walls
+from parsph.boundary import guard, motion, walls
 from parsph.fluid import divergence, eos, wcsph
 from parsph.fsi import coupling, thin
 from parsph.particles.fields import FLUID, SOLID, WALL
@@ -156,6 +156,7 @@ pressure, density = eos.build(DEVICE_JIT)
 extrapolate_one = walls.build(DEVICE_JIT, w)
 continuity_velocity_one = walls.build_continuity(DEVICE_JIT)
 rigid_one = motion.build(DEVICE_JIT)
+guard_one = guard.build(DEVICE_JIT)
 div_bodies = divergence.build(DEVICE_JIT, w, f)
 pair_suction, boundary_pair, thin_boundary, fluid_rates_one, fluid_rates_dc_one = wcsph.build(DEVICE_JIT, f,
                                                                                        div_bodies.vem_hpdc_pair)
@@ -481,6 +482,16 @@ def k_predict(x, v, rho, x0, v0, rho0, a, drho, ptype, fixed, n, hdt, which):
             for d in range(x.shape[1]):
                 v[i, d] = v0[i, d] + hdt * a[i, d]
                 x[i, d] = x0[i, d] + hdt * v0[i, d]
+
+
+@KERNEL_JIT
+def k_guard(x, v, ptype, n, faces, count):
+    """as boundary.guard.guard (count[0]: the reflections, added atomically)"""
+    i = cuda.grid(1)
+    if i < n and ptype[i] == FLUID:
+        hits = guard_one(i, x, v, faces)
+        if hits > 0:
+            cuda.atomic.add(count, 0, hits)
 
 
 @KERNEL_JIT

@@ -32,8 +32,9 @@ def columns(dim: int, solid: bool = False, probes=(), fluid: bool = False) -> li
     cols = (["step", "time", "dt", "n_fluid", "mass_fluid"] + [f"momentum_{AXES[d]}" for d in range(dim)]
             + ["kinetic_energy", "potential_energy", "max_speed", "max_density_error"])
     if fluid:
-        # n_outflow: fluid removed outside the domain, n_stray: removed faster than the sound speed, so far
-        cols += ["div_rms", "p_noise_rms", "n_outflow", "n_stray"]
+        # n_outflow: fluid removed outside the domain, n_stray: removed faster than the sound speed,
+        # n_guarded: reflections at tank faces (walls.guard), so far
+        cols += ["div_rms", "p_noise_rms", "n_outflow", "n_stray", "n_guarded"]
     if solid:
         cols += (["solid_kinetic_energy", "strain_energy"] + [f"solid_momentum_{AXES[d]}" for d in range(dim)]
                  + ["angular_momentum", "herr_max", "herr_mean", "n_f1st_fallback"])
@@ -119,7 +120,7 @@ class DiagnosticsWriter:
         if self.fluid:
             row += [repr(float(np.sqrt(s["div2_sum"] / s["div_n"])) if s["div_n"] else "nan")]
             row += [repr(float(np.sqrt(s["pnoise2_sum"] / s["div_n"])) if s["div_n"] else "nan")]
-            row += [int(s.get("n_outflow", 0)), int(s.get("n_stray", 0))]
+            row += [int(s.get("n_outflow", 0)), int(s.get("n_stray", 0)), int(s.get("n_guarded", 0))]
         if self.solid:
             row += [repr(s["solid_kinetic_energy"]), repr(s["strain_energy"])]
             row += [repr(float(c)) for c in s["solid_momentum"]]

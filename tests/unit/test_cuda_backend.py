@@ -197,7 +197,7 @@ def kernel_checks(yaml_path, sets) -> dict:
     from parsph.cuda.cells import DeviceCells
     from parsph.fluid import divergence, eos, wcsph
     from parsph.fsi import coupling
-    from parsph.particles.fields import FLUID, SOLID
+    from parsph.particles.fields import FLUID, SOLID, WALL
     from parsph.solid import pairs, stabilisation
     from parsph.stepping import integrator, timestep
 
@@ -438,6 +438,26 @@ def kernel_checks(yaml_path, sets) -> dict:
     devs = [up(f) for f in fields]
     K.launch(K.k_rigid_motion, s.n, up(s.gid), up(Xr), lo, hi, rot.frame(0.37), s.n, *devs)
     out["rigid_motion"] = max(_rel(d.copy_to_host(), c) for d, c in zip(devs, cpu))
+
+    # tank-face guard (walls.guard): a unit tank with 4 layers of 0.01, open top, particles around its faces
+    from parsph.boundary import guard
+
+    rows_f = []
+    for a in range(dim):
+        for side, c in ((1.0, 0.0), (-1.0, 1.0)):
+            if not (side < 0 and a == dim - 1):
+                rows_f.append([a, side, c, 0.02] + [-0.04, 1.04] * dim + [-np.inf, np.inf] * (3 - dim))
+    faces = np.asarray(rows_f)
+    m = 400
+    gx = rng.uniform(-0.05, 1.05, (m, dim))
+    gv = rng.standard_normal((m, dim))
+    gp = np.where(rng.random(m) < 0.9, FLUID, WALL).astype(s.ptype.dtype)
+    cx, cv = gx.copy(), gv.copy()
+    hits = guard.guard(cx, cv, gp, m, faces)
+    dx, dv, cnt = up(gx.copy()), up(gv.copy()), up(np.zeros(1, np.int64))
+    K.launch(K.k_guard, m, dx, dv, up(gp), m, up(faces), cnt)
+    assert hits > 0 and int(cnt.copy_to_host()[0]) == hits, (hits, cnt.copy_to_host())
+    out["guard"] = max(_rel(dx.copy_to_host(), cx), _rel(dv.copy_to_host(), cv))
 
     # time-step reductions
     from parsph.cuda.driver import device_max
@@ -785,7 +805,7 @@ if __name__ != "__main__":
         expected = {"neighbour_list", "cells_order", "eos", "walls", "continuity_velocity", "velocity_divergence", "inner_set", "fluid_rates",
                     "vem_pressure", "vem_acceleration", "hpdc_acceleration", "hpdc_rate", "structure_force",
                     "pairs_first_second", "dhgc", "hourglass_rs", "integrator", "fluid_extremes", "rigid_motion",
-                    "halo_refresh"}
+                    "halo_refresh", "guard"}
         assert expected <= set(res), sorted(expected - set(res))
         bad = {k: v for k, v in res.items() if not v <= TOL}
         assert not bad, f"device kernels differ from the CPU ({dim}): {bad}"
