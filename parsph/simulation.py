@@ -440,6 +440,9 @@ class Simulation:
         vlim = self.case.health.max_speed_factor * self.c0
         return (self.store.v[:n] ** 2).sum(axis=1) > vlim * vlim
 
+    def _off_density(self, n: int) -> np.ndarray:
+        return np.abs(self.store.rho[:n] / self.rho0 - 1.0) > self.case.health.stray_density
+
     def _remove_outflow(self) -> None:
         """Remove lost fluid particles at a step start (like the removal of expired wall groups, so
         counts change between steps only), each kind logged with its first gid, position and
@@ -448,20 +451,24 @@ class Simulation:
         - health.outflow = remove: owned fluid particles outside the domain box (a splash over the
           wall of an open tank would otherwise fall forever), n_outflow; more than
           health.max_outflow of the fluid gone stops the run (a leak, not a splash);
-        - health.stray = remove: fluid particles faster than health.max_speed_factor x c_f, n_stray;
-          more than health.max_stray of the fluid stops the run as unstable. Why: in the 2D case-5
+        - health.stray = remove: fluid particles faster than health.max_speed_factor x c_f or with
+          |rho / rho0 - 1| > health.stray_density, n_stray; more than health.max_stray of the fluid
+          stops the run as unstable. Why: in the 2D case-5
           full tier (2026-12-15) one particle that had travelled inside the floor's wall layers
           (snapshots 0.55-0.57 s: 3 dp below the surface, at 4.6 m/s, normal density) met the plate's clamped
           root, went down beside it into the empty clamp box under the floor (density 353) and
-          reached the sound speed at t = 0.579 s: the speed check ended a 2-hour run. A
-          real instability makes many particles fast within a few checks; the cap (0.05 % by
+          reached the sound speed at t = 0.579 s: the speed check ended a 2-hour run.
+          Continued with the removal, a second one went (0.590 s) and a third sat alone in that
+          void (density 3.3 at 0.64 s): it never reached c_f but cut the fluid step from 4.9e-6 to
+          2.7e-6 s, hence the density range too (DualSPHysics's RhopOut, 700-1300 kg/m^3 for
+          water, is the same 30 %). A real instability makes many particles fast within a few checks; the cap (0.05 % by
           default, 10 of case 5's 20 000) stops it with the health check's words."""
         s, hc = self.store, self.case.health
         n = s.n_owned
         x = s.x[:n]
         fluid = (s.ptype[:n] == FLUID) & np.isfinite(x).all(axis=1) & np.isfinite(s.v[:n]).all(axis=1)
         out = fluid & self._outside(x) if hc.outflow == "remove" else np.zeros(n, bool)
-        fast = fluid & ~out & self._too_fast(n) if hc.stray == "remove" else np.zeros(n, bool)
+        fast = fluid & ~out & (self._too_fast(n) | self._off_density(n)) if hc.stray == "remove" else np.zeros(n, bool)
         self._outflow_pending = False
         counts = self.comm.allreduce_sum(np.array([int(out.sum()), int(fast.sum())]))
         if not counts.any():
@@ -492,8 +499,9 @@ class Simulation:
         if gone_fast:
             g, xq, vq, rq = firsts[1]
             vlim = hc.max_speed_factor * self.c0
-            self.log.warn(f"t = {self.t:.6g} s: {gone_fast} stray fluid particle(s) faster than {vlim:g} m/s (the "
-                          f"sound speed) removed (first gid {g} at x = {xq}, v = {vq}, rho = {rq:.6g}); "
+            self.log.warn(f"t = {self.t:.6g} s: {gone_fast} stray fluid particle(s) (faster than {vlim:g} m/s, the "
+                          f"sound speed, or density beyond {hc.stray_density:g} rho0 of rho0) removed (first gid {g} at x = "
+                          f"{xq}, v = {vq}, rho = {rq:.6g}); "
                           f"{self.n_stray} of {n_fluid} so far (health.stray = remove)")
         if gone_out and self.n_outflow > hc.max_outflow * n_fluid:
             g, xq, vq, _ = firsts[0]
@@ -504,8 +512,8 @@ class Simulation:
         if gone_fast and self.n_stray > hc.max_stray * n_fluid:
             g, xq, vq, rq = firsts[1]
             raise HealthError(head + f"{self.n_stray} of {n_fluid} fluid particles ({100 * self.n_stray / n_fluid:.2g} %) "
-                              f"ran faster than {hc.max_speed_factor * self.c0:g} m/s (the sound speed), more than "
-                              f"health.max_stray = {hc.max_stray:g}: unstable; last removed first: set 'fluid', gid {g}, "
+                              f"ran faster than {hc.max_speed_factor * self.c0:g} m/s (the sound speed) or left the "
+                              f"density range (1 +- {hc.stray_density:g}) rho0, more than health.max_stray = {hc.max_stray:g}: unstable; last removed first: set 'fluid', gid {g}, "
                               f"x = {xq}, v = {vq}, rho = {rq:.6g}")
 
     # ------------------------------------------------------------------ state files
@@ -1006,10 +1014,14 @@ class Simulation:
         problems.append((out, f"positions outside the domain {self._domain_text()}"))
         vlim = self.case.health.max_speed_factor * self.c0
         fast = f & self._too_fast(n)
-        if self.case.health.stray == "remove" and fast.any():
+        dens = f & self._off_density(n)
+        if self.case.health.stray == "remove" and (fast | dens).any():
             self._outflow_pending = True  # removed at the next step start (_remove_outflow), capped there
             fast[:] = False
+            dens[:] = False
         problems.append((fast, f"speed above {vlim:g} m/s (the sound speed): unstable"))
+        problems.append((dens, f"density more than {self.case.health.stray_density:g} rho0 from rho0 = {self.rho0:g}: "
+                               "unstable"))
         for mask, what in problems:
             idx = np.flatnonzero(mask)
             if idx.size:

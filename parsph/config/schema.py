@@ -353,9 +353,14 @@ class Health:
                                help="the run stops when more than this fraction of the fluid particles has left the "
                                "domain (a leaking wall rather than a splash)")
     stray: Literal["remove", "stop"] = param(
-        "remove", help="fluid particles faster than max_speed_factor x the sound speed while few (a particle that "
-        "tunnelled into a wall and was shot out of it): removed at the next step start, each removal logged and "
-        "counted (diagnostics column n_stray), or the run stops as unstable at the first")
+        "remove", help="fluid particles faster than max_speed_factor x the sound speed, or with a density more than "
+        "stray_density from rho0, while few (a particle that tunnelled into a wall and was shot out of it, or sits "
+        "alone in a void): removed at the next step start, each removal logged and counted (diagnostics column "
+        "n_stray), or the run stops as unstable at the first")
+    stray_density: float = param(0.3, min=0.0, min_exclusive=True,
+                                 help="a fluid density outside (1 +- this) rho0 marks a stray (DualSPHysics's RhopOut "
+                                 "range 700-1300 kg/m^3 for water is the same 30 %); weakly compressible flow "
+                                 "stays within a few per cent")
     max_stray: float = param(0.0005, min=0.0, max=1.0,
                              help="the run stops as unstable when more than this fraction of the fluid particles has "
                              "been removed as strays (an instability, not a stray)")

@@ -259,7 +259,8 @@ def test_a_stray_fluid_particle_is_removed_and_many_stop_the_run(tmp_path, smoke
     given 1.5 c_f by hand) is not a failure at the health check; it is removed at the next step
     start, logged with its gid, counted (n_stray, in the diagnostics and the checkpoint clock),
     and the run goes on; more than health.max_stray of the fluid so removed stops the run as
-    unstable. health.stray = stop keeps the strict check."""
+    unstable; a density beyond health.stray_density of rho0 marks a stray too. health.stray = stop
+    keeps the strict check."""
     from parsph.config.load import load_case
     from parsph.config.schema import Case
     from parsph.simulation import HealthError, Simulation
@@ -275,7 +276,7 @@ def test_a_stray_fluid_particle_is_removed_and_many_stop_the_run(tmp_path, smoke
     assert sim.health_check() is None and sim._outflow_pending
     sim.advance()
     err = capsys.readouterr().err
-    assert "1 stray fluid particle(s) faster than" in err and f"first gid {gid}" in err
+    assert "1 stray fluid particle(s) (faster than" in err and f"first gid {gid}" in err
     assert sim.n_stray == 1 and gid not in set(s.gid[: s.n_owned].tolist())
     assert int((sim.store.ptype[: sim.store.n_owned] == 0).sum()) == n0 - 1
     assert sim.diagnostics()["n_stray"] == 1
@@ -285,6 +286,13 @@ def test_a_stray_fluid_particle_is_removed_and_many_stop_the_run(tmp_path, smoke
     assert clock["n_stray"] == 1
     sim.advance()  # nothing pending: nothing removed
     assert sim.n_stray == 1
+    # a particle alone in a void: density 0.5 rho0 (health.stray_density 0.3) is a stray too
+    j = int(np.flatnonzero(sim.store.ptype[: sim.store.n_owned] == 0)[11])
+    sim.store.rho[j] = 0.5 * sim.rho0
+    gj = int(sim.store.gid[j])
+    assert sim.health_check() is None
+    sim.advance()
+    assert sim.n_stray == 2 and gj not in set(sim.store.gid[: sim.store.n_owned].tolist())
     # 5 at once (5 of 200 > 0.02): the removal stops the run
     sim2 = Simulation(case, str(tmp_path / "run2"))
     f2 = np.flatnonzero(sim2.store.ptype[: sim2.store.n_owned] == 0)
@@ -295,6 +303,9 @@ def test_a_stray_fluid_particle_is_removed_and_many_stop_the_run(tmp_path, smoke
     strict = Simulation(load_case(smoke_case, Case, ["health.stray=stop"]), str(tmp_path / "run3"))
     strict.store.v[k] = [1.5 * strict.c0, 0.0]
     assert "the sound speed): unstable" in strict.health_check()
+    strict.store.v[k] = [0.0, 0.0]
+    strict.store.rho[k] = 1.4 * strict.rho0
+    assert "density more than 0.3 rho0 from rho0" in strict.health_check()
 
 
 def test_outflow_stop_keeps_the_strict_health_check(tmp_path, smoke_case, capsys):
