@@ -43,8 +43,21 @@
 #   health check then treated as a failure. Since then such fluid is removed and counted
 #   (health.outflow, README): continued from 0.38 s to 0.55 s, 23 of 20 000 fluid particles went
 #   out (0.462 s on) and the plate kept creeping back, +0.0268 m at 0.52 s, lowest +0.0167 m at
-#   0.545 s: r = 0.664 (met) but still 0 turning points, so the recovery criterion FAILS: the 2D
-#   plate recovers without oscillating by 0.55 s.
+#   0.545 s: r = 0.664 (met) but still 0 turning points by 0.55 s. Continued (2026-12-15, same
+#   file) from 0.55 s: the plate swung back up to +0.0246 m at 0.620 s and down again with the
+#   flow (+0.0138 at 0.72, +0.0078 at 0.80, -0.0010 at 0.86, -0.0184 at 0.92, -0.0368 m at 0.966
+#   s, pushed upstream by the returning flow): all three report criteria PASS (recovery r = 1.74,
+#   2 turning points: 0.0167 m at 0.545 s, 0.0246 m at 0.620 s). The run stopped at t = 0.9665 s
+#   on the stray cap (health.stray, README): 11 of 20 000 fluid particles removed as strays, more
+#   than health.max_stray (0.05 %). All 11 had tunnelled into the floor's wall layers: 3 beside
+#   the plate's clamped root, where they fell into the clamp box under the floor (only the root
+#   is there; 0.579, 0.590, 0.6405 s, 28-73 m/s, density 2-353; before the stray rule the first
+#   ended the run), 8 in the floor's bottom layer (y = -0.007 m, 3.5 dp deep) under the returning
+#   flow at x = 0.60-0.78 m, moving left at 8-17 m/s with density below 700 (0.738-0.966 s).
+#   134 particles left the domain by then (splashes over the open tank's right wall). The
+#   refinement (dp = 0.001) is not run. walls.guard: reflect (parsph.boundary.guard, off by
+#   default) keeps fluid out of the floor in the first 0.07 s (deepest 0.000 dp against -0.423 dp);
+#   not run through the impact yet.
 #   The measurements below ran without the contact force.
 # The gate: its lift reaches 15 g, and Adami's (g - a_w) term then gave the gate particles above
 #   the water's top corner a negative pressure that pulled the corner into the gate, which carried

@@ -453,16 +453,16 @@ class Simulation:
           health.max_outflow of the fluid gone stops the run (a leak, not a splash);
         - health.stray = remove: fluid particles faster than health.max_speed_factor x c_f or with
           |rho / rho0 - 1| > health.stray_density, n_stray; more than health.max_stray of the fluid
-          stops the run as unstable. Why: in the 2D case-5
-          full tier (2026-12-15) one particle that had travelled inside the floor's wall layers
-          (snapshots 0.55-0.57 s: 3 dp below the surface, at 4.6 m/s, normal density) met the plate's clamped
-          root, went down beside it into the empty clamp box under the floor (density 353) and
-          reached the sound speed at t = 0.579 s: the speed check ended a 2-hour run.
-          Continued with the removal, a second one went (0.590 s) and a third sat alone in that
-          void (density 3.3 at 0.64 s): it never reached c_f but cut the fluid step from 4.9e-6 to
-          2.7e-6 s, hence the density range too (DualSPHysics's RhopOut, 700-1300 kg/m^3 for
-          water, is the same 30 %). A real instability makes many particles fast within a few checks; the cap (0.05 % by
-          default, 10 of case 5's 20 000) stops it with the health check's words."""
+          stops the run as unstable. Why: in the 2D case-5 full tier (2026-12-15) one particle
+          that had travelled inside the floor's wall layers (snapshots 0.55-0.57 s: 3 dp below
+          the surface, at 4.6 m/s, normal density) met the plate's clamped root, went down beside
+          it into the empty clamp box under the floor (density 353) and reached the sound speed
+          at t = 0.579 s: the speed check ended a 2-hour run. Continued with the removal, a
+          second one went the same way (0.590 s) and a third sat alone in that void (density 2-3)
+          for 10 ms, cutting the fluid step from 4.9e-6 to 1.6e-6 s, before it reached c_f
+          (0.6405 s): hence the density range too (DualSPHysics's RhopOut, 700-1300 kg/m^3 for
+          water, is the same 30 %). A real instability makes many particles fast within a few
+          checks; the cap (0.05 % by default, 10 of case 5's 20 000) stops it with the health check's words."""
         s, hc = self.store, self.case.health
         n = s.n_owned
         x = s.x[:n]
@@ -500,7 +500,7 @@ class Simulation:
             g, xq, vq, rq = firsts[1]
             vlim = hc.max_speed_factor * self.c0
             self.log.warn(f"t = {self.t:.6g} s: {gone_fast} stray fluid particle(s) (faster than {vlim:g} m/s, the "
-                          f"sound speed, or density beyond {hc.stray_density:g} rho0 of rho0) removed (first gid {g} at x = "
+                          f"sound speed, or density more than {100 * hc.stray_density:g} % from rho0) removed (first gid {g} at x = "
                           f"{xq}, v = {vq}, rho = {rq:.6g}); "
                           f"{self.n_stray} of {n_fluid} so far (health.stray = remove)")
         if gone_out and self.n_outflow > hc.max_outflow * n_fluid:
