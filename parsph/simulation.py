@@ -23,7 +23,7 @@ from parsph.io import diagnostics, layout
 from parsph.io.writer import local_sets, read_state, remove_state, resolve_writer, write_state
 from parsph.log import Log, Progress
 from parsph.parallel.comm import SerialComm
-from parsph.parallel.decompose import Slabs, cost_histogram, default_axis, time_factors
+from parsph.parallel.decompose import Slabs, cost_histogram, default_axis, particle_cost, time_factors
 from parsph.parallel.exchange import Halo
 from parsph.particles import generate
 from parsph.particles.fields import FIELDS, FLUID, SET_NAMES, SET_TYPES, SOLID, STATE_FIELDS, WALL
@@ -194,6 +194,7 @@ class Simulation:
         self.has_fluid = bool(case.fluid_blocks)
         self.c0 = case.fluid.c0 if case.fluid.c0 is not None else 1.0  # unused without fluid
         self.c2 = self.c0 * self.c0
+        self.vlim = case.health.max_speed_factor * self.c0  # fluid faster than this: unstable, or a stray
         self.rho0 = case.fluid.rho0
         self.gvec = np.asarray(case.gravity, dtype=np.float64)
         self.r_list = 2.0 * self.h * (1.0 + case.particles.skin)
@@ -217,7 +218,7 @@ class Simulation:
         self.next_snapshot_time = 0.0
         self.restart_step = None
         self.n_outflow = 0  # fluid particles removed after leaving the domain (health.outflow)
-        self.n_stray = 0  # fluid particles removed for running faster than the sound speed (health.stray)
+        self.n_stray = 0  # fluid particles removed as strays: faster than the sound speed or off-density (health.stray)
         # walls.guard = reflect: the faces of the fixed tanks (boundary.guard), reflections so far on this rank
         self.guard_faces, self.guard_skipped = (guard.faces(case) if case.walls.guard == "reflect" and self.has_fluid
                                                 else (np.zeros((0, guard.COLS)), []))
@@ -437,8 +438,7 @@ class Simulation:
         return f"{[round(float(q), 6) for q in self.domain_lo]}..{[round(float(q), 6) for q in self.domain_hi]}"
 
     def _too_fast(self, n: int) -> np.ndarray:
-        vlim = self.case.health.max_speed_factor * self.c0
-        return (self.store.v[:n] ** 2).sum(axis=1) > vlim * vlim
+        return (self.store.v[:n] ** 2).sum(axis=1) > self.vlim * self.vlim
 
     def _off_density(self, n: int) -> np.ndarray:
         return np.abs(self.store.rho[:n] / self.rho0 - 1.0) > self.case.health.stray_density
@@ -473,16 +473,14 @@ class Simulation:
         counts = self.comm.allreduce_sum(np.array([int(out.sum()), int(fast.sum())]))
         if not counts.any():
             return
-        firsts = []
+        mine = []  # this rank's first (lowest gid) particle of each kind, then the lowest over the ranks
         for mask in (out, fast):
             idx = np.flatnonzero(mask)
-            first = None
-            if idx.size:
-                i = idx[np.argmin(s.gid[idx])]
-                first = (int(s.gid[i]), [round(float(q), 6) for q in s.x[i]], [round(float(q), 6) for q in s.v[i]],
-                         float(s.rho[i]))
-            got = [f for f in self.comm.allgather(first) if f is not None]
-            firsts.append(min(got) if got else None)
+            i = idx[np.argmin(s.gid[idx])] if idx.size else None
+            mine.append(None if i is None else (int(s.gid[i]), [round(float(q), 6) for q in s.x[i]],
+                                                [round(float(q), 6) for q in s.v[i]], float(s.rho[i])))
+        every = self.comm.allgather(mine)
+        firsts = [min((r[k] for r in every if r[k] is not None), default=None) for k in range(2)]
         s.remove_owned(np.flatnonzero(out | fast))
         gone_out, gone_fast = int(counts[0]), int(counts[1])
         self.n_total -= gone_out + gone_fast
@@ -498,8 +496,7 @@ class Simulation:
                           f"(health.outflow = remove)")
         if gone_fast:
             g, xq, vq, rq = firsts[1]
-            vlim = hc.max_speed_factor * self.c0
-            self.log.warn(f"t = {self.t:.6g} s: {gone_fast} stray fluid particle(s) (faster than {vlim:g} m/s, the "
+            self.log.warn(f"t = {self.t:.6g} s: {gone_fast} stray fluid particle(s) (faster than {self.vlim:g} m/s, the "
                           f"sound speed, or density more than {100 * hc.stray_density:g} % from rho0) removed (first gid {g} at x = "
                           f"{xq}, v = {vq}, rho = {rq:.6g}); "
                           f"{self.n_stray} of {n_fluid} so far (health.stray = remove)")
@@ -512,7 +509,7 @@ class Simulation:
         if gone_fast and self.n_stray > hc.max_stray * n_fluid:
             g, xq, vq, rq = firsts[1]
             raise HealthError(head + f"{self.n_stray} of {n_fluid} fluid particles ({100 * self.n_stray / n_fluid:.2g} %) "
-                              f"ran faster than {hc.max_speed_factor * self.c0:g} m/s (the sound speed) or left the "
+                              f"ran faster than {self.vlim:g} m/s (the sound speed) or left the "
                               f"density range (1 +- {hc.stray_density:g}) rho0, more than health.max_stray = {hc.max_stray:g}: unstable; last removed first: set 'fluid', gid {g}, "
                               f"x = {xq}, v = {vq}, rho = {rq:.6g}")
 
@@ -653,7 +650,8 @@ class Simulation:
             s.xb[:n] = s.x[:n]
         self._maybe_rebalance()
         self.halo.migrate(s)
-        self._cost = self._particle_cost()
+        if self.comm.size > 1 and self.case.parallel.balance == "time":  # what the step's time is per unit
+            self._cost = self._particle_cost()
         # owned particles in (cell, gid) order in memory: neighbours are close in memory too
         s.permute_owned(self.cells.sort(s.xb[:s.n_owned], s.gid[:s.n_owned]))
         self.halo.build_ghosts(s)
@@ -676,8 +674,7 @@ class Simulation:
             self.n_guarded += int(guard.guard(s.x, s.v, s.ptype, n, self.guard_faces))
 
     def _particle_cost(self) -> float:
-        n = self.store.n_owned
-        return float(np.where(self.store.ptype[:n] == FLUID, 1.0, self.case.parallel.wall_cost).sum())
+        return float(particle_cost(self.store.ptype[: self.store.n_owned], self.case.parallel.wall_cost).sum())
 
     def _waited(self) -> float:
         return self.comm.waited + self.halo.waited
@@ -1012,14 +1009,13 @@ class Simulation:
             self._outflow_pending = True  # removed at the next step start (_remove_outflow)
             out &= ~f
         problems.append((out, f"positions outside the domain {self._domain_text()}"))
-        vlim = self.case.health.max_speed_factor * self.c0
         fast = f & self._too_fast(n)
         dens = f & self._off_density(n)
         if self.case.health.stray == "remove" and (fast | dens).any():
             self._outflow_pending = True  # removed at the next step start (_remove_outflow), capped there
             fast[:] = False
             dens[:] = False
-        problems.append((fast, f"speed above {vlim:g} m/s (the sound speed): unstable"))
+        problems.append((fast, f"speed above {self.vlim:g} m/s (the sound speed): unstable"))
         problems.append((dens, f"density more than {self.case.health.stray_density:g} rho0 from rho0 = {self.rho0:g}: "
                                "unstable"))
         for mask, what in problems:

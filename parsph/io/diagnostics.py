@@ -32,7 +32,7 @@ def columns(dim: int, solid: bool = False, probes=(), fluid: bool = False) -> li
     cols = (["step", "time", "dt", "n_fluid", "mass_fluid"] + [f"momentum_{AXES[d]}" for d in range(dim)]
             + ["kinetic_energy", "potential_energy", "max_speed", "max_density_error"])
     if fluid:
-        # n_outflow: fluid removed outside the domain, n_stray: removed faster than the sound speed,
+        # n_outflow: fluid removed outside the domain, n_stray: removed as strays (health.stray),
         # n_guarded: reflections at tank faces (walls.guard), so far
         cols += ["div_rms", "p_noise_rms", "n_outflow", "n_stray", "n_guarded"]
     if solid:

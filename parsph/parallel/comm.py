@@ -67,29 +67,24 @@ class MPIComm:
         node.Free()
         return r
 
-    def allreduce_max(self, x):
+    def _timed(self, call, *args, **kw):
+        """call(*args, **kw), its seconds added to ``waited``."""
         t0 = time.perf_counter()
-        r = self.comm.allreduce(x, op=self._MPI.MAX)
+        r = call(*args, **kw)
         self.waited += time.perf_counter() - t0
         return r
+
+    def allreduce_max(self, x):
+        return self._timed(self.comm.allreduce, x, op=self._MPI.MAX)
 
     def allreduce_min(self, x):
-        t0 = time.perf_counter()
-        r = self.comm.allreduce(x, op=self._MPI.MIN)
-        self.waited += time.perf_counter() - t0
-        return r
+        return self._timed(self.comm.allreduce, x, op=self._MPI.MIN)
 
     def allreduce_sum(self, x):
-        t0 = time.perf_counter()
-        r = self.comm.allreduce(x, op=self._MPI.SUM)
-        self.waited += time.perf_counter() - t0
-        return r
+        return self._timed(self.comm.allreduce, x, op=self._MPI.SUM)
 
     def any(self, flag: bool) -> bool:
-        t0 = time.perf_counter()
-        r = bool(self.comm.allreduce(bool(flag), op=self._MPI.LOR))
-        self.waited += time.perf_counter() - t0
-        return r
+        return bool(self._timed(self.comm.allreduce, bool(flag), op=self._MPI.LOR))
 
     def bcast(self, obj, root=0):
         return self.comm.bcast(obj, root=root)
@@ -98,15 +93,10 @@ class MPIComm:
         return self.comm.gather(obj, root=root)
 
     def allgather(self, obj):
-        t0 = time.perf_counter()
-        r = self.comm.allgather(obj)
-        self.waited += time.perf_counter() - t0
-        return r
+        return self._timed(self.comm.allgather, obj)
 
     def barrier(self):
-        t0 = time.perf_counter()
-        self.comm.Barrier()
-        self.waited += time.perf_counter() - t0
+        self._timed(self.comm.Barrier)
 
     def abort(self, code: int = 1):
         sys.stdout.flush()

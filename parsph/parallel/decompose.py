@@ -74,9 +74,13 @@ class Slabs:
         self.cuts = cuts
 
 
+def particle_cost(ptype: np.ndarray, wall_cost: float) -> np.ndarray:
+    """Balance weight of each particle: fluid 1, every other particle ``wall_cost``."""
+    return np.where(ptype == FLUID, 1.0, wall_cost)
+
+
 def cost_histogram(slabs: Slabs, coord: np.ndarray, ptype: np.ndarray, wall_cost: float) -> np.ndarray:
-    w = np.where(ptype == FLUID, 1.0, wall_cost)
-    return np.bincount(slabs.columns(coord), weights=w, minlength=slabs.ncol)
+    return np.bincount(slabs.columns(coord), weights=particle_cost(ptype, wall_cost), minlength=slabs.ncol)
 
 
 def time_factors(busy: list[float], cost: list[float]) -> np.ndarray:

@@ -77,11 +77,13 @@ class ParticleStore:
         keep = np.ones(self.n, bool)
         keep[idx] = False
         for k, a in self.arrays.items():
-            f = FIELDS[k]
-            parts = [a[keep]] + [(d[k] if k in d else np.zeros(f.shape(len(d["gid"]), self.dim), f.dtype)).astype(
-                f.dtype, copy=False) for d in add]
-            self.arrays[k] = np.concatenate(parts) if add else parts[0]
+            self.arrays[k] = np.concatenate([a[keep]] + [self._block(k, d) for d in add]) if add else a[keep]
         self.n_owned = self.n
+
+    def _block(self, k: str, d: dict[str, np.ndarray]) -> np.ndarray:
+        """Field ``k`` of the particles of ``d`` in the store's dtype (zeros where ``d`` lacks it)."""
+        f = FIELDS[k]
+        return (d[k] if k in d else np.zeros(f.shape(len(d["gid"]), self.dim), f.dtype)).astype(f.dtype, copy=False)
 
     def append(self, data: dict[str, np.ndarray] | list[dict[str, np.ndarray]], owned: bool) -> None:
         """Append particles (every field not given is zero), of one dict or of several in order
@@ -92,10 +94,7 @@ class ParticleStore:
         if owned and self.n != self.n_owned:
             raise RuntimeError("append owned particles before the ghosts")
         for k, a in self.arrays.items():
-            f = FIELDS[k]
-            extra = [(d[k] if k in d else np.zeros(f.shape(len(d["gid"]), self.dim), f.dtype)).astype(f.dtype, copy=False)
-                     for d in add]
-            self.arrays[k] = np.concatenate([a] + extra)
+            self.arrays[k] = np.concatenate([a] + [self._block(k, d) for d in add])
         if owned:
             self.n_owned += sum(len(d["gid"]) for d in add)
 
