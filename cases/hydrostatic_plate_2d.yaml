@@ -76,6 +76,12 @@ domain:
   hi: [1.2, 2.6]
 time:
   end: 0.2
+parallel:
+  # slabs across the plate (x), not along the domain's longest axis (y): the sub-cycled plate is
+  # most of the work (~116 plate sub-steps per fluid step at 10 across), and cuts along y leave
+  # it on one rank. Full tier on 2 ranks (2026-12-15): 0.314 M particle-steps/s with y, 0.503
+  # with x (x1.60); results do not depend on the cuts.
+  axis: 0
 output:
   snapshot_every: 0.01
   diagnostics_every: 10

@@ -13,6 +13,11 @@ import numba
 # fastmath stays off: it lets LLVM reassociate sums, which would make results depend on the
 # vectorisation width and break the bitwise 1-rank = N-rank guarantee.
 JIT_FLAGS = dict(cache=True, fastmath=False, error_model="numpy")
+# Never compile one Python function twice with different options (e.g. a serial copy of a
+# prange driver, ``SERIAL_JIT(f.py_func)``): numba's cache index ignores the target options
+# (numba#6845), so both names load whichever variant was compiled first. The structure passes
+# had such serial copies for small bodies until 2026-12-15; they were also slower than the
+# prange drivers at one thread (pass 2 of a 2 020-particle plate 0.42 against 0.15 ms).
 
 CPU_JIT = numba.njit(inline="always", **JIT_FLAGS)
 # PARSPH_SERIAL_KERNELS=1 compiles the particle loops serially (prange as range): for debugging

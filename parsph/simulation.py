@@ -1110,7 +1110,8 @@ class Simulation:
         diag = diagnostics.DiagnosticsWriter(os.path.join(out, layout.DIAGNOSTICS_FILE), self.dim, comm.rank,
                                              self.restart_step, bool(self.bodies), [p.name for p in c.output.probes],
                                              fluid=self.has_fluid)
-        n_fluid = comm.allreduce_sum(int((self.store.ptype == FLUID).sum()))
+        # owned rows only: after a restart the store already holds ghosts here
+        n_fluid = comm.allreduce_sum(int((self.store.ptype[: self.store.n_owned] == FLUID).sum()))
         log.info(f"case '{c.case.name}': {self.dim}D, {self.n_total} particles ({n_fluid} fluid), dp = {self.dp:g} m, "
                  f"h = {self.h:g} m" + (f", c_f = {self.c0:g} m/s" if self.has_fluid else "")
                  + f", {comm.size} rank(s) x {self.threads} thread(s), output {out}")

@@ -197,7 +197,7 @@ class DeviceBody:
         self.idx = up(np.ascontiguousarray(b.idx.astype(np.int64)))
         self.start = up(ref.start)
         self.nbr = up(ref.nbr)
-        self.gi, self.gj, self.X = up(t.gi), up(t.gj), up(ref.X)
+        self.gi, self.gj, self.ga, self.X = up(t.gi), up(t.gj), up(t.ga), up(ref.X)
         self.wh, self.we, self.fr, self.den = up(t.wh), up(t.we), up(t.fr), up(t.den)
         self.lam, self.mu, self.rho0a = up(b.lama[:n]), up(b.mua[:n]), up(b.rho0a[:n])
         self.fixed = up(store.fixed[own].astype(np.bool_))
@@ -651,7 +651,7 @@ class DeviceStepper:
         d = self.d
         for db in self.bodies:
             b, m = db.b, db.n
-            K.launch(K.k_second, m, db.xc, db.vc, db.X, db.start, db.nbr, db.gi, db.gj, db.wh, db.fr, db.P, db.F,
+            K.launch(K.k_second, m, db.xc, db.vc, db.X, db.start, db.nbr, db.ga, db.gj, db.wh, db.fr, db.P, db.F,
                      db.alpha, db.B, db.rho, b.rho0, b.E, b.c_p, b.hg_kind != "none", bool(b.riemann), db.fixed,
                      db.acc, m)
             K.launch(K.k_solid_acceleration, m, db.acc, self.gvec, d["afsi"], db.idx, db.fixed, d["a"], m)

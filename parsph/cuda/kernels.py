@@ -391,11 +391,11 @@ def k_first(x, X, start, nbr, gi, we, den, lam, mu, model, rho0, F, S, P, herr, 
 
 
 @KERNEL_JIT
-def k_second(x, v, X, start, nbr, gi, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc, n):
+def k_second(x, v, X, start, nbr, ga, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc, n):
     """as solid.pairs.second_all over rows 0..n-1"""
     i = cuda.grid(1)
     if i < n:
-        second_one(i, x, v, X, start, nbr, gi, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc)
+        second_one(i, x, v, X, start, nbr, ga, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc)
 
 
 @KERNEL_JIT

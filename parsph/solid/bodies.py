@@ -163,15 +163,14 @@ class Bodies:
             err = np.empty(n)
             B = np.empty_like(F)
             rho = np.empty(n)
-            small = n < pairs.SERIAL_BELOW
-            (pairs.first_all_serial if small else pairs.first_all)(x, ref.X, ref.start, ref.nbr, t.gi, t.we, t.den, b.lama, b.mua, b.model, b.rho0a,
+            pairs.first_all(x, ref.X, ref.start, ref.nbr, t.gi, t.we, t.den, b.lama, b.mua, b.model, b.rho0a,
                             F, S, P, err, B, rho)
             store.F[own] = F
             store.pk1[own] = P
             store.herr[own] = err
             if b.hg_kind == "dynamic":
                 alpha = np.empty(n)
-                (stabilisation._dhgc_rows_serial if small else stabilisation._dhgc_rows)(
+                stabilisation._dhgc_rows(
                     err, store.hghist.T, own, self.dhgc_k, stabilisation.DHGC_ALPHA_MIN,
                     stabilisation.DHGC_ALPHA_MAX, stabilisation.DHGC_E_FLOOR, push_history, alpha)
             else:
@@ -203,7 +202,7 @@ class Bodies:
 
             fixed = store.fixed[b.idx].astype(np.bool_)
             a = np.empty((b.n_own, self.dim))
-            (pairs.second_all_serial if b.n_own < pairs.SERIAL_BELOW else pairs.second_all)(g("x"), np.ascontiguousarray(store.v[b.idx]), ref.X, ref.start, ref.nbr, t.gi, t.gj, t.wh, t.fr, g("pk1"), g("F"),
+            pairs.second_all(g("x"), np.ascontiguousarray(store.v[b.idx]), ref.X, ref.start, ref.nbr, t.ga, t.gj, t.wh, t.fr, g("pk1"), g("F"),
                              g("alpha"), g("rsB"), g("rhos"), b.rho0, b.E, b.c_p, b.hg_kind != "none", b.riemann,
                              fixed, a)
             a += self.gvec

@@ -10,6 +10,7 @@ j = nbr[k]):
     wh[k] = V0_j W0_ij / |X_ij|²   hourglass weight
     we[k] = V0_j W0_ij / |X_ij|    hourglass-error weight, with den_i = Σ_j V0_j W0_ij
     fr[k] = V0_j F_ij         so V0_j ∇0W_ij = fr[k] q_k   (RS)
+    ga[i] = Σ_k gi[k]         per row: pass 2 takes P_i out of its pair sum (P_i ga_i)
 The reference bond q_k = X_ij = X_i − X_j is not stored: the kernels subtract the reference
 positions (the same subtraction, so the same bits). That saves dim doubles per pair (2D: 710 B
 per particle at 44 pairs, 3D: 3 kB at 125), at no measured cost in time (the X_j read is a
@@ -39,11 +40,15 @@ The per-row bodies of both passes come from ``build(jit, stress_one, rs_prepare_
 CUDA backend (parsph.cuda.kernels) compiles the same source as one thread per row; ``first_all``
 and ``second_all`` are the CPU drivers (prange over rows).
 Memory: (2 dim + 3) doubles per reference pair (2D: 56 B, ~2.5 kB per particle at 44 pairs;
-3D: 72 B, ~9 kB at 125 pairs).
+3D: 72 B, ~9 kB at 125 pairs), and dim + 1 per row (den, ga).
 Time (benchmarks/README.md, 2026-12-15): pass 2 of the enhanced model on the 10 000-particle
 square, 1 thread, 5.6 -> 4.3 ms per call isolated (6.6-8.7 -> 5.3-7.3 ms inside the run) with
 the hourglass and RS sums of second_one written without the unit vector; the original model's
 pass 2 (PK1 only) 1.5 ms isolated. The passes are not memory-bound (the table streams in 0.8 ms).
+2026-12-15 (session 17): the CPU bodies compiled per dimension (``build(..., dim)``: the 3D
+branches fold away) and the row's own P_i and B_i taken out of the pair sums: pass 2 inside the
+running square 1.44 -> 1.08 ms (original model) and 4.5 -> 3.8 ms (enhanced), pass 1 unchanged
+at 2.6 ms (benchmarks/README.md).
 """
 from __future__ import annotations
 
@@ -53,7 +58,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from parsph.backend import CPU_JIT, PARALLEL_JIT, SERIAL_JIT
+from parsph.backend import CPU_JIT, PARALLEL_JIT
 from parsph.solid import materials, stabilisation, tlsph
 from parsph.sph import smoothing
 
@@ -70,14 +75,15 @@ class PairTable:
     we: np.ndarray  # (M,)
     fr: np.ndarray  # (M,)
     den: np.ndarray  # (n,)
+    ga: np.ndarray  # (n, dim): Σ_k gi[k] over row i (pass 2's P_i term)
 
     @property
     def nbytes(self) -> int:
-        return sum(a.nbytes for a in (self.gi, self.gj, self.wh, self.we, self.fr, self.den))
+        return sum(a.nbytes for a in (self.gi, self.gj, self.wh, self.we, self.fr, self.den, self.ga))
 
 
 @PARALLEL_JIT
-def _table_all(X, V0, start, nbr, h, a_d, d0, kw, use2, L, G, gi, gj, wh, we, fr, den):
+def _table_all(X, V0, start, nbr, h, a_d, d0, kw, use2, L, G, gi, gj, wh, we, fr, den, ga):
     dim = X.shape[1]
     three = dim == 3
     nb = G.shape[2]
@@ -137,6 +143,11 @@ def _table_all(X, V0, start, nbr, h, a_d, d0, kw, use2, L, G, gi, gj, wh, we, fr
                         t += L[j, a, 2] * d2x
                     gj[k, a] = -vj * fij * t
         den[i] = s
+        for a in range(dim):
+            t = 0.0
+            for k in range(start[i], start[i + 1]):
+                t += gi[k, a]
+            ga[i, a] = t
 
 
 def build_table(ref: tlsph.Reference) -> PairTable:
@@ -144,17 +155,27 @@ def build_table(ref: tlsph.Reference) -> PairTable:
     m, dim = ref.nbr.shape[0], ref.dim
     G = ref.G if ref.G.shape[2] else np.zeros((ref.X.shape[0], dim, tlsph.n_basis(dim)))
     t = PairTable(gi=np.empty((m, dim)), gj=np.empty((m, dim)), wh=np.empty(m),
-                  we=np.empty(m), fr=np.empty(m), den=np.empty(ref.n))
+                  we=np.empty(m), fr=np.empty(m), den=np.empty(ref.n), ga=np.empty((ref.n, dim)))
     _table_all(ref.X, ref.V0, ref.start, ref.nbr, ref.h, ref.a_d, ref.d0, ref.weight, ref.use2, ref.L, G,
-               t.gi, t.gj, t.wh, t.we, t.fr, t.den)
+               t.gi, t.gj, t.wh, t.we, t.fr, t.den, t.ga)
     return t
 
 
-def build(jit, stress_one, rs_prepare_one):
+def build(jit, stress_one, rs_prepare_one, dim=0):
     """Compile the per-particle bodies of the two fused passes with ``jit`` (CPU: ``CPU_JIT``;
     CUDA: device functions, parsph.cuda.kernels). ``stress_one`` and ``rs_prepare_one`` are the
-    bodies of materials and stabilisation compiled with the same ``jit``. Returns
-    (first_one, second_one); each writes only row i."""
+    bodies of materials and stabilisation compiled with the same ``jit``. ``dim`` = 2 or 3
+    compiles the bodies for that dimension only (the 3D branches fold away at compile time: the
+    CPU drivers hold one pair per dimension); 0 reads it from x at run time (one CUDA kernel for
+    both). Returns (first_one, second_one); each writes only row i."""
+    fixed_dim = dim
+
+    @jit
+    def is_three(x):
+        """3D? A compile-time constant where the bodies were built for one dimension."""
+        if fixed_dim == 0:
+            return x.shape[1] == 3
+        return fixed_dim == 3
 
     @jit
     def row3(a, i, three):
@@ -164,8 +185,7 @@ def build(jit, stress_one, rs_prepare_one):
     @jit
     def first_one(i, x, X, start, nbr, gi, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho):
         """Pass 1 of the module docstring for row i: F, hourglass error, S and P, RS B and rho."""
-        dim = x.shape[1]
-        three = dim == 3
+        three = is_three(x)
         f00 = 0.0
         f01 = 0.0
         f02 = 0.0
@@ -225,16 +245,19 @@ def build(jit, stress_one, rs_prepare_one):
         rs_prepare_one(i, F, rho0, B, rho)
 
     @jit
-    def second_one(i, x, v, X, start, nbr, gi, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc):
+    def second_one(i, x, v, X, start, nbr, ga, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc):
         """Pass 2 of the module docstring for row i: its acceleration (0 where fixed; no gravity).
 
+        Factors of row i leave the pair sums (the same sums, fewer products per pair):
+          Σ_k (P_i gi[k] − P_j gj[k]) = P_i ga_i − Σ_k P_j gj[k]      (ga_i = Σ_k gi[k], in the table)
+          Σ_k (B_i + B_j) g_k = B_i Σ_k g_k + Σ_k B_j g_k              (RS, g_k = fr[k] p_ij q_k)
         The hourglass and RS sums are evaluated without the unit vector e = x_ij/r (one sqrt and
         three divisions per pair otherwise): with s = (F_i + F_j) q,
             ½(alpha_i + alpha_j) wh E (delta_i + delta_j) e = ½(alpha_i + alpha_j) wh E (s·x_ij/r² − 2) x_ij,
         and the RS pair term, nonzero only for u_ij·x_ij < 0, needs r only there
         (u_ij·e = u_ij·x_ij / r). The constant factors ½ E ½ and c0 ½ ½ are applied to the sums."""
-        dim = x.shape[1]
-        three = dim == 3
+        three = is_three(x)
+        dim = 3 if three else 2
         if fixed[i]:
             for a in range(dim):
                 acc[i, a] = 0.0
@@ -245,13 +268,17 @@ def build(jit, stress_one, rs_prepare_one):
         hx = 0.0
         hy = 0.0
         hz = 0.0
-        rx = 0.0
+        rx = 0.0  # Σ B_j g_k
         ry = 0.0
         rz = 0.0
+        gs0 = 0.0  # Σ g_k
+        gs1 = 0.0
+        gs2 = 0.0
         rhoi = rho[i]
         alphai = alpha[i]
         xi0, xi1, xi2 = row3(x, i, three)
         Xi0, Xi1, Xi2 = row3(X, i, three)
+        vi0, vi1, vi2 = row3(v, i, three)
         fi00 = F[i, 0, 0]
         fi01 = F[i, 0, 1]
         fi10 = F[i, 1, 0]
@@ -263,22 +290,16 @@ def build(jit, stress_one, rs_prepare_one):
         fi22 = F[i, 2, 2] if three else 0.0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
-            a0 = gi[k, 0]
-            a1 = gi[k, 1]
             b0 = gj[k, 0]
             b1 = gj[k, 1]
             if three:
-                a2 = gi[k, 2]
                 b2 = gj[k, 2]
-                pk0 += (P[i, 0, 0] * a0 + P[i, 0, 1] * a1 + P[i, 0, 2] * a2
-                        - P[j, 0, 0] * b0 - P[j, 0, 1] * b1 - P[j, 0, 2] * b2)
-                pk1 += (P[i, 1, 0] * a0 + P[i, 1, 1] * a1 + P[i, 1, 2] * a2
-                        - P[j, 1, 0] * b0 - P[j, 1, 1] * b1 - P[j, 1, 2] * b2)
-                pk2 += (P[i, 2, 0] * a0 + P[i, 2, 1] * a1 + P[i, 2, 2] * a2
-                        - P[j, 2, 0] * b0 - P[j, 2, 1] * b1 - P[j, 2, 2] * b2)
+                pk0 += P[j, 0, 0] * b0 + P[j, 0, 1] * b1 + P[j, 0, 2] * b2
+                pk1 += P[j, 1, 0] * b0 + P[j, 1, 1] * b1 + P[j, 1, 2] * b2
+                pk2 += P[j, 2, 0] * b0 + P[j, 2, 1] * b1 + P[j, 2, 2] * b2
             else:
-                pk0 += P[i, 0, 0] * a0 + P[i, 0, 1] * a1 - P[j, 0, 0] * b0 - P[j, 0, 1] * b1
-                pk1 += P[i, 1, 0] * a0 + P[i, 1, 1] * a1 - P[j, 1, 0] * b0 - P[j, 1, 1] * b1
+                pk0 += P[j, 0, 0] * b0 + P[j, 0, 1] * b1
+                pk1 += P[j, 1, 0] * b0 + P[j, 1, 1] * b1
             if not (hg or rs):
                 continue
             d0x = xi0 - x[j, 0]
@@ -303,24 +324,39 @@ def build(jit, stress_one, rs_prepare_one):
                 hy += c * d1x
                 hz += c * d2x
             if rs:
-                ux = (v[i, 0] - v[j, 0]) * d0x + (v[i, 1] - v[j, 1]) * d1x
+                ux = (vi0 - v[j, 0]) * d0x + (vi1 - v[j, 1]) * d1x
                 if three:
-                    ux += (v[i, 2] - v[j, 2]) * d2x
+                    ux += (vi2 - v[j, 2]) * d2x
                 if ux < 0.0:  # approaching pair: beta = 1 (NaN-safe: NaN < 0 is False)
                     fw = fr[k] * (rhoi + rho[j]) * (ux / math.sqrt(r2))
                     g0 = fw * q0
                     g1 = fw * q1
-                    g2 = fw * q2
+                    gs0 += g0
+                    gs1 += g1
                     if three:
-                        rx += ((B[i, 0, 0] + B[j, 0, 0]) * g0 + (B[i, 0, 1] + B[j, 0, 1]) * g1
-                               + (B[i, 0, 2] + B[j, 0, 2]) * g2)
-                        ry += ((B[i, 1, 0] + B[j, 1, 0]) * g0 + (B[i, 1, 1] + B[j, 1, 1]) * g1
-                               + (B[i, 1, 2] + B[j, 1, 2]) * g2)
-                        rz += ((B[i, 2, 0] + B[j, 2, 0]) * g0 + (B[i, 2, 1] + B[j, 2, 1]) * g1
-                               + (B[i, 2, 2] + B[j, 2, 2]) * g2)
+                        g2 = fw * q2
+                        gs2 += g2
+                        rx += B[j, 0, 0] * g0 + B[j, 0, 1] * g1 + B[j, 0, 2] * g2
+                        ry += B[j, 1, 0] * g0 + B[j, 1, 1] * g1 + B[j, 1, 2] * g2
+                        rz += B[j, 2, 0] * g0 + B[j, 2, 1] * g1 + B[j, 2, 2] * g2
                     else:
-                        rx += (B[i, 0, 0] + B[j, 0, 0]) * g0 + (B[i, 0, 1] + B[j, 0, 1]) * g1
-                        ry += (B[i, 1, 0] + B[j, 1, 0]) * g0 + (B[i, 1, 1] + B[j, 1, 1]) * g1
+                        rx += B[j, 0, 0] * g0 + B[j, 0, 1] * g1
+                        ry += B[j, 1, 0] * g0 + B[j, 1, 1] * g1
+        a0 = ga[i, 0]
+        a1 = ga[i, 1]
+        a2 = ga[i, 2] if three else 0.0
+        if three:
+            pk0 = P[i, 0, 0] * a0 + P[i, 0, 1] * a1 + P[i, 0, 2] * a2 - pk0
+            pk1 = P[i, 1, 0] * a0 + P[i, 1, 1] * a1 + P[i, 1, 2] * a2 - pk1
+            pk2 = P[i, 2, 0] * a0 + P[i, 2, 1] * a1 + P[i, 2, 2] * a2 - pk2
+            rx += B[i, 0, 0] * gs0 + B[i, 0, 1] * gs1 + B[i, 0, 2] * gs2
+            ry += B[i, 1, 0] * gs0 + B[i, 1, 1] * gs1 + B[i, 1, 2] * gs2
+            rz += B[i, 2, 0] * gs0 + B[i, 2, 1] * gs1 + B[i, 2, 2] * gs2
+        else:
+            pk0 = P[i, 0, 0] * a0 + P[i, 0, 1] * a1 - pk0
+            pk1 = P[i, 1, 0] * a0 + P[i, 1, 1] * a1 - pk1
+            rx += B[i, 0, 0] * gs0 + B[i, 0, 1] * gs1
+            ry += B[i, 1, 0] * gs0 + B[i, 1, 1] * gs1
         inv = 1.0 / rho0
         ch = 0.25 * Ey
         cr = 0.25 * c0
@@ -332,25 +368,27 @@ def build(jit, stress_one, rs_prepare_one):
     return first_one, second_one
 
 
-_first_one, _second_one = build(CPU_JIT, materials._stress_one, stabilisation._rs_prepare_one)
+_first_one2, _second_one2 = build(CPU_JIT, materials._stress_one, stabilisation._rs_prepare_one, 2)
+_first_one3, _second_one3 = build(CPU_JIT, materials._stress_one, stabilisation._rs_prepare_one, 3)
 
 
 @PARALLEL_JIT
 def first_all(x, X, start, nbr, gi, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho):
     """Pass 1 of the module docstring for rows 0..n−1: F, hourglass error, S and P, RS B and rho."""
-    for i in numba.prange(start.shape[0] - 1):
-        _first_one(i, x, X, start, nbr, gi, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho)
+    if x.shape[1] == 3:
+        for i in numba.prange(start.shape[0] - 1):
+            _first_one3(i, x, X, start, nbr, gi, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho)
+    else:
+        for i in numba.prange(start.shape[0] - 1):
+            _first_one2(i, x, X, start, nbr, gi, we, den, lam, mu, model, rho0, F, S, P, herr, B, rho)
 
 
 @PARALLEL_JIT
-def second_all(x, v, X, start, nbr, gi, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc):
+def second_all(x, v, X, start, nbr, ga, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc):
     """Pass 2 of the module docstring: acceleration of rows 0..n−1 (0 where fixed; no gravity)."""
-    for i in numba.prange(start.shape[0] - 1):
-        _second_one(i, x, v, X, start, nbr, gi, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc)
-
-
-# One thread for small bodies (a structure sub-step of a few hundred particles costs less than
-# waking the thread pool); the same per-particle arithmetic, so the results are identical.
-first_all_serial = SERIAL_JIT(first_all.py_func)
-second_all_serial = SERIAL_JIT(second_all.py_func)
-SERIAL_BELOW = 4000  # owned particles of a body below which the serial variants run
+    if x.shape[1] == 3:
+        for i in numba.prange(start.shape[0] - 1):
+            _second_one3(i, x, v, X, start, nbr, ga, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc)
+    else:
+        for i in numba.prange(start.shape[0] - 1):
+            _second_one2(i, x, v, X, start, nbr, ga, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc)

@@ -116,7 +116,7 @@ import math
 import numba
 import numpy as np
 
-from parsph.backend import CPU_JIT, PARALLEL_JIT, SERIAL_JIT
+from parsph.backend import CPU_JIT, PARALLEL_JIT
 from parsph.solid import tlsph
 from parsph.solid.materials import per_particle
 from parsph.sph import smoothing
@@ -344,8 +344,6 @@ def _dhgc_rows(err, hist, rows, k, alpha_min, alpha_max, e_floor, push, alpha):
     for i in numba.prange(err.shape[0]):
         _dhgc_one(i, rows[i], err, hist, k, alpha_min, alpha_max, e_floor, push, alpha)
 
-
-_dhgc_rows_serial = SERIAL_JIT(_dhgc_rows.py_func)
 
 
 @PARALLEL_JIT

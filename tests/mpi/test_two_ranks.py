@@ -101,8 +101,11 @@ def test_restart_across_rank_counts(one_rank, tmp_path):
         out = tmp_path / f"r{first}{second}"
         r = parsph(out, *DECOMP, "--set", "time.max_steps=250", ranks=first)
         assert r.returncode == 75, r.stderr
+        head = re.search(r"(\d+) particles \((\d+) fluid\)", r.stdout)
         r = parsph(out, *DECOMP, "--restart", "auto", ranks=second)
         assert r.returncode == 0, r.stderr
+        # the header counts owned particles: a restarted store already holds ghosts there
+        assert head and re.search(r"(\d+) particles \((\d+) fluid\)", r.stdout).groups() == head.groups()
         assert_identical(newest(one_rank), newest(out))
 
 

@@ -342,7 +342,7 @@ def test_3d_fused_kernels_equal_the_separate_ones_with_switches(scheme):
     for hg in (False, True):
         for rs in (False, True):
             a = np.empty((n, 3))
-            pairs.second_all(x, v, ref.X, ref.start, ref.nbr, t.gi, t.gj, t.wh, t.fr, Pf, Ff, alpha, Bf, rhof, RHO,
+            pairs.second_all(x, v, ref.X, ref.start, ref.nbr, t.ga, t.gj, t.wh, t.fr, Pf, Ff, alpha, Bf, rhof, RHO,
                              E_Y, c0, hg, rs, fixed, a)
             np.testing.assert_allclose(a, a_pk + hg * a_hg + rs * a_rs, rtol=0, atol=1e-11 * sc)
             mom = (m[:, None] * a).sum(axis=0)

@@ -360,10 +360,10 @@ def kernel_checks(yaml_path, sets) -> dict:
         alpha = 0.5 + rng.random(m)
         fixed = s.fixed[b.idx].astype(np.bool_)
         acc = np.empty((m, dim))
-        pairs.second_all(xc, vc, ref.X, ref.start, ref.nbr, t.gi, t.gj, t.wh, t.fr, Pk, F, alpha, B, rho, b.rho0, b.E,
+        pairs.second_all(xc, vc, ref.X, ref.start, ref.nbr, t.ga, t.gj, t.wh, t.fr, Pk, F, alpha, B, rho, b.rho0, b.E,
                          b.c_p, True, True, fixed, acc)
         acc_d = up(np.zeros((m, dim)))
-        K.launch(K.k_second, m, up(xc), up(vc), up(ref.X), up(ref.start), up(ref.nbr), up(t.gi), up(t.gj), up(t.wh),
+        K.launch(K.k_second, m, up(xc), up(vc), up(ref.X), up(ref.start), up(ref.nbr), up(t.ga), up(t.gj), up(t.wh),
                  up(t.fr), up(Pk), up(F), up(alpha), up(B), up(rho), b.rho0, b.E, b.c_p, True, True, up(fixed), acc_d,
                  m)
         rel = max(rel, _rel(acc_d.copy_to_host(), acc))

@@ -60,7 +60,7 @@ def test_fused_kernels_equal_the_separate_ones(dim, scheme):
     pairs.first_all(x, ref.X, ref.start, ref.nbr, t.gi, t.we, t.den, np.full(n, LAM), np.full(n, MU), 0,
                     np.full(n, RHO), Ff, Sf, Pf, ef, Bf, rhof)
     a = np.empty((n, dim))
-    pairs.second_all(x, v, ref.X, ref.start, ref.nbr, t.gi, t.gj, t.wh, t.fr, Pf, Ff, alpha, Bf, rhof, RHO, E_Y, C0,
+    pairs.second_all(x, v, ref.X, ref.start, ref.nbr, t.ga, t.gj, t.wh, t.fr, Pf, Ff, alpha, Bf, rhof, RHO, E_Y, C0,
                      True, True, fixed, a)
 
     np.testing.assert_allclose(Ff, F, rtol=0, atol=1e-12)
@@ -75,7 +75,7 @@ def test_fused_kernels_equal_the_separate_ones(dim, scheme):
 
     # the fused force conserves linear momentum to round-off (nothing fixed)
     a2 = np.empty((n, dim))
-    pairs.second_all(x, v, ref.X, ref.start, ref.nbr, t.gi, t.gj, t.wh, t.fr, Pf, Ff, alpha, Bf, rhof, RHO, E_Y, C0,
+    pairs.second_all(x, v, ref.X, ref.start, ref.nbr, t.ga, t.gj, t.wh, t.fr, Pf, Ff, alpha, Bf, rhof, RHO, E_Y, C0,
                      True, True, np.zeros(n, np.bool_), a2)
     m = RHO * V0
     mom = (m[:, None] * a2).sum(axis=0)
@@ -99,7 +99,7 @@ def test_switches_drop_the_terms():
     for hg in (False, True):
         for rs in (False, True):
             a = np.empty((n, 2))
-            pairs.second_all(x, v, ref.X, ref.start, ref.nbr, t.gi, t.gj, t.wh, t.fr, P, F, alpha, B, rho, RHO, E_Y,
+            pairs.second_all(x, v, ref.X, ref.start, ref.nbr, t.ga, t.gj, t.wh, t.fr, P, F, alpha, B, rho, RHO, E_Y,
                              C0, hg, rs, fixed, a)
             out[hg, rs] = a
     a_pk = tlsph.pk1_acceleration(tlsph.stress_moment(P, ref), ref, RHO, fixed)

@@ -234,8 +234,7 @@ def test_dhgc_state_round_trip_and_peek():
 
 
 
-@pytest.mark.parametrize("serial", [False, True])
-def test_dhgc_on_store_rows_equals_the_compact_history(serial):
+def test_dhgc_on_store_rows_equals_the_compact_history():
     """The run's DHGC (bodies.first_pass) reads and writes the store's history rows in place
     (_dhgc_rows on store.hghist.T): the same alphas and histories, bit for bit, as the compact
     (n_hist, n) ring buffer of DHGC, through the k = 0 start-up and the evaluations that do not
@@ -247,7 +246,7 @@ def test_dhgc_on_store_rows_equals_the_compact_history(serial):
     untouched = np.setdiff1d(np.arange(n_store), rows)
     other = store_hist[untouched].copy()
     dh = stab.DHGC(n)
-    fn = stab._dhgc_rows_serial if serial else stab._dhgc_rows
+    fn = stab._dhgc_rows
     for step in range(2 * nh + 3):
         err = rng.uniform(1e-7, 1e-2, n)
         for push in (False, True):                           # predictor (no push), then corrector
