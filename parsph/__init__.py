@@ -5,3 +5,7 @@ HPDC divergence control, Total Lagrangian SPH structure with F2nd, DHGC and RS s
 """
 
 __version__ = "0.1.0"
+
+from parsph import _numba_cache
+
+NUMBA_CACHE_DIR = _numba_cache.configure()  # before any kernel module: see parsph/_numba_cache.py

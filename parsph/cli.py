@@ -131,7 +131,7 @@ def cmd_info(args) -> int:
 
     print(f"parsph {__version__}  python {sys.version.split()[0]}  numpy {numpy.__version__}  numba {numba.__version__}")
     print(f"numba threads: {numba.config.NUMBA_NUM_THREADS} (NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', 'unset')}), "
-          f"cache dir: {os.environ.get('NUMBA_CACHE_DIR', 'default')}")
+          f"cache dir: {numba.config.CACHE_DIR} (one per version of the sources)")
     print(f"h5py {h5py.__version__}, HDF5 {h5py.version.hdf5_version}, parallel (mpio): {h5py.get_config().mpi}")
     try:
         from mpi4py import MPI
@@ -239,6 +239,12 @@ def main(argv=None) -> int:
         return EXIT_CONFIG
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # output piped into a reader that stopped early (parsph defaults | head)
+        try:
+            sys.stdout = open(os.devnull, "w")  # no second error when Python flushes stdout at exit
+        except OSError:
+            pass
+        return 0
     except Exception as e:  # an internal error: show where, and end every rank promptly
         rank = comm.rank if comm is not None else 0
         sys.stderr.write(f"error on rank {rank}: parsph failed with an internal error (please report it):\n")
