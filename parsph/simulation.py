@@ -82,12 +82,19 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
     n_before_solids = len(blocks)
     for b in case.structures:
         blocks.append(generate.Block(b.name, SOLID, generate.structure_points(b, dp)))
-    if case.fluid_blocks:  # the clamped part of face-clamped blocks, as walls for the fluid
+    if case.fluid_blocks:  # the clamp bases (generate.clamp_walls), as walls for the fluid
         for b in case.structures:
             # where walls already stand (a tank's floor, a wall box), they bound the fluid already
             x = outside(generate.clamp_walls(b, dp), case.walls.boxes)
             for t in case.walls.tanks:
                 x = x[~generate.in_tank_walls(x, t.lo, t.hi, dp, case.tank_layers(t), t.open_top, case.up_axis)]
+            if b.clamp_nodes == "fill":
+                # a clamp box is a selection region too (it may reach into the tank, around a plate
+                # held rigid): the base fills only its part behind the tank walls, outside every
+                # tank's interior, structure and fluid block; without a tank, none
+                x = outside_structures(outside(x, list(case.walls.tanks) + list(case.fluid_blocks)))
+                if not case.walls.tanks:
+                    x = x[:0]
             if len(x):
                 blocks.append(generate.Block(generate.clamp_wall_name(b), WALL, x))
     n = sum(b.n for b in blocks)

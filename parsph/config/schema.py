@@ -221,9 +221,10 @@ class Structure:
                                                  "(u = 0 where it holds; about half the clamp error of fill on a "
                                                  "cantilever, see parsph.particles.generate.structure_points). "
                                                  "face needs each clamp to cut the block with one face on a cell "
-                                                 "boundary of the lattice; with fluid in the case, the clamped part "
-                                                 "of the block becomes the wall block '<name>_clamp' for the fluid "
-                                                 "(generate.clamp_walls)")
+                                                 "boundary of the lattice. With fluid in the case, the clamp base "
+                                                 "becomes the wall block '<name>_clamp' for the fluid: for fill, the "
+                                                 "rest of the clamp boxes (outside the block, tank walls and wall "
+                                                 "boxes), for face the block's clamped part (generate.clamp_walls)")
     clamped_to: Optional[str] = param(None, example="tank", help="a moving wall group (walls.motions[k].group) that "
                                       "carries the clamped particles: they follow its rigid motion (a plate "
                                       "mounted in a rolling tank). Default: the clamps are fixed in space")
@@ -531,8 +532,8 @@ class Case:
 
         for k, b in enumerate(self.structures):
             name = clamp_wall_name(b)
-            if b.clamp_nodes == "face" and self.fluid_blocks and name in groups:
-                errs.append((f"structures[{k}].name", f"the face clamp's wall block is named '{name}', and a "
+            if b.clamps and self.fluid_blocks and name in groups:
+                errs.append((f"structures[{k}].name", f"the clamp base's wall block is named '{name}', and a "
                              f"tank or wall box already has that name: rename one of them"))
         moving = [mo.group for mo in self.walls.motions]
         known = ", ".join(moving) or "none (walls.motions is empty)"

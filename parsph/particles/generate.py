@@ -131,15 +131,39 @@ def structure_points(spec, dp: float) -> np.ndarray:
 
 
 def clamp_wall_name(spec) -> str:
-    """Name of the wall block that stands for a face-clamped structure's clamped part
-    (clamp_walls); a carried clamp (clamped_to) carries it too."""
+    """Name of the wall block that stands for a structure's clamp base (clamp_walls); a carried
+    clamp (clamped_to) carries it too."""
     return f"{spec.name}_clamp"
 
 
+def aligned_lattice(origin, lo, hi, dp) -> np.ndarray:
+    """The cell centres origin + (k + ½) dp (the lattice of a block whose lower corner is origin)
+    that lie in the closed box [lo, hi], x index fastest."""
+    origin = np.asarray(origin, float)
+    axes = []
+    for d in range(origin.size):
+        k0 = int(np.ceil((lo[d] - origin[d]) / dp - 0.5 - 1e-9))
+        k1 = int(np.floor((hi[d] - origin[d]) / dp - 0.5 + 1e-9))
+        axes.append(origin[d] + (np.arange(k0, k1 + 1) + 0.5) * dp)
+    grids = np.meshgrid(*axes[::-1], indexing="ij")
+    return np.stack([g.ravel() for g in grids[::-1]], axis=1)
+
+
 def clamp_walls(spec, dp: float) -> np.ndarray:
-    """Wall particles that stand for the clamped part of a ``clamp_nodes: face`` block, where the
-    fluid needs it: the lattice points of the block inside its clamp boxes (empty for ``fill``,
-    whose clamped particles are part of the structure and bound the fluid themselves).
+    """Wall particles for the base a structure is clamped in, where the fluid needs it (the caller
+    drops those where tank walls or wall boxes stand already).
+
+    ``fill`` (2026-12-15): the points of the block's lattice, continued beyond the block, that lie
+    in a clamp box but outside the block: the solid around the clamped particles (which are
+    structure and bound the fluid themselves). Without it a clamp box that reaches below a tank's
+    floor held only the root: in case 5's full tier (2D, dp = 0.002) three fluid particles that
+    had tunnelled into the floor's wall layers met the root, fell beside it into the empty box,
+    lost their neighbours and reached the sound speed (0.579, 0.590, 0.6405 s). With the base
+    filled such a particle stays among wall particles. Far from the free fluid (deeper than the
+    tank wall layers, beyond 2h), so runs without tunnelling are unchanged.
+
+    ``face``: the lattice points of the block inside its clamp boxes (the block's clamped part,
+    which the face clamp leaves out of the structure).
 
     The face clamp leaves the block's clamped lattice out of the structure, so a fluid next to the
     clamp face (water on a plate clamped under the tank's side walls, case 4) would find no boundary
@@ -149,10 +173,19 @@ def clamp_walls(spec, dp: float) -> np.ndarray:
     sees it): range 0.47e-5 m, 0.89 dp, mean deflection unchanged (+13.4 % against the thin-plate
     value; fill +23.9 %). They are not structure particles, so the TLSPH equations and the face
     nodes are unchanged."""
-    if getattr(spec, "clamp_nodes", "fill") != "face" or not spec.clamps:
-        return np.zeros((0, len(spec.lo)))
-    x = lattice(spec.lo, spec.hi, dp)
-    return x[clamped(x, spec.clamps)]
+    dim = len(spec.lo)
+    if not spec.clamps:
+        return np.zeros((0, dim))
+    if getattr(spec, "clamp_nodes", "fill") == "face":
+        x = lattice(spec.lo, spec.hi, dp)
+        return x[clamped(x, spec.clamps)]
+    pts = [aligned_lattice(spec.lo, r.lo, r.hi, dp) for r in spec.clamps]
+    x = np.concatenate(pts) if pts else np.zeros((0, dim))
+    x = x[~in_block(x, spec.lo, spec.hi)]
+    # overlapping clamp boxes: each lattice point once (rows identified by their cell index)
+    _, first = np.unique(np.rint((x - np.asarray(spec.lo, float)) / dp - 0.5).astype(np.int64), axis=0,
+                         return_index=True)
+    return x[np.sort(first)]
 
 
 def tank_boxes(lo, hi, dp, layers: int, open_top: bool, up_axis: int):

@@ -448,8 +448,9 @@ def test_face_clamp_puts_one_fixed_node_layer_on_the_clamp_face(tmp_path):
 def test_face_clamp_stands_for_its_clamped_part_as_walls_when_there_is_fluid(tmp_path):
     """With fluid in the case, the clamped lattice that the face clamp leaves out of the structure
     becomes a wall block '<name>_clamp' (generate.clamp_walls): exactly the block's lattice points
-    inside the clamp (5 x 5 here), after the structures in gid order; none without fluid or with
-    fill, whose clamped particles are structure particles."""
+    inside the clamp (5 x 5 here), after the structures in gid order; none without fluid, nor with
+    fill where no tank's walls stand (its clamped particles are structure particles; the fill
+    base behind tank walls: test_fill_clamp_base_fills_the_clamp_box_behind_the_tank_walls_only)."""
     from parsph.config.schema import Case
     from parsph.particles.fields import SOLID, WALL
     from parsph.particles.generate import lattice
@@ -514,13 +515,72 @@ structures:
      material: {model: saint_venant_kirchhoff, rho0: 1000.0, E: 1.0e6, nu: 0.3}}
 time: {end: 0.001}
 """)
-    data, _ = generate_particles(load_case(str(p), Case))
-    x, w = data["x"], data["ptype"] == WALL
+    data, table = generate_particles(load_case(str(p), Case))
+    x = data["x"]
+    blocks = {name: (first, count) for name, _, first, count in table}
+    first, count = blocks["tank"]
     full = tank_walls((0.0, 0.0), (0.3, 0.1), 0.01, 4, False, 1)
     root = np.all((full > (0.1, -0.04)) & (full < (0.12, 0.06)), axis=1)
     assert root.sum() == 8  # 2 columns x 4 floor layers
-    assert np.array_equal(x[w], full[~root])
+    assert np.array_equal(x[first:first + count], full[~root])
     assert (data["fixed"][data["ptype"] == SOLID] == 1).sum() == 8  # the root itself is the structure's
+    # the clamp box reaches 1 dp below the floor's 4 layers: that row is the clamp base
+    first, count = blocks["plate_clamp"]
+    assert np.allclose(x[first:first + count], np.stack([0.005 + 0.01 * np.arange(30), np.full(30, -0.045)], axis=1))
+    assert (data["ptype"] == WALL).sum() == len(full) - 8 + 30
+
+
+def test_fill_clamp_base_fills_the_clamp_box_behind_the_tank_walls_only(tmp_path):
+    """clamp_nodes: fill with fluid and a tank: the clamp box's lattice (the structure's, continued)
+    outside the structure, the tank's walls and interior and the fluid becomes the wall block
+    '<name>_clamp' (generate.clamp_walls): case 5's root clamped in a box under the floor no longer
+    stands in a void (three tunnelled fluid particles fell into it in the 2D full tier). A box that
+    reaches into the tank (a selection region around a plate held rigid) adds nothing there; the
+    base is carried with a mounted clamp (clamped_to)."""
+    from parsph.config.schema import Case
+    from parsph.particles.fields import WALL
+    from parsph.particles.generate import aligned_lattice, in_tank_walls
+    from parsph.simulation import generate_particles
+
+    def case(clamp_hi_y, tanks=True):
+        p = tmp_path / "c5.yaml"
+        walls = "walls:\n  tanks:\n    - {name: tank, lo: [0.0, 0.0], hi: [0.8, 0.6]}\n" if tanks else ""
+        p.write_text(f"""
+case: {{name: base}}
+dim: 2
+particles: {{dp: 0.002}}
+fluid: {{u_ref: 1.0}}
+fluid_blocks:
+  - {{name: water, lo: [0.0, 0.0], hi: [0.2, 0.4]}}
+{walls}structures:
+  - {{name: plate, lo: [0.596, -0.02], hi: [0.6, 0.09], clamps: [{{lo: [0.58, -0.03], hi: [0.62, {clamp_hi_y}]}}],
+     material: {{model: saint_venant_kirchhoff, rho0: 1000.0, E: 1.0e6, nu: 0.3}}}}
+time: {{end: 0.001}}
+""")
+        data, table = generate_particles(load_case(str(p), Case))
+        return data, {name: (first, count) for name, _, first, count in table}
+
+    data, blocks = case(0.0)
+    first, count = blocks["plate_clamp"]
+    base = data["x"][first:first + count]
+    assert (data["ptype"][first:first + count] == WALL).all()
+    want = aligned_lattice((0.596, -0.02), (0.58, -0.03), (0.62, 0.0), 0.002)
+    want = want[~np.all((want > (0.596 - 1e-9, -0.02 - 1e-9)) & (want < (0.6 + 1e-9, 0.09 + 1e-9)), axis=1)]
+    want = want[~in_tank_walls(want, (0.0, 0.0), (0.8, 0.6), 0.002, 4, True, 1)]
+    assert len(want) == 20 * 15 - 2 * 10 - (20 - 2) * 4 == 208
+    assert np.array_equal(base, want)
+    # every point of the box below the floor's layers now has a particle within dp (no void)
+    probe = aligned_lattice((0.58, -0.03), (0.58, -0.03), (0.62, -0.008), 0.001)
+    others = data["x"][(data["ptype"] == WALL) | (np.arange(len(data["x"])) >= blocks["plate"][0])]
+    d = np.sqrt(((probe[:, None, :] - others[None, :, :]) ** 2).sum(-1)).min(axis=1)
+    assert d.max() <= 0.002 * 0.75
+    # a clamp box up into the tank: the same base (nothing inside the tank's interior)
+    data2, blocks2 = case(0.05)
+    f2, c2 = blocks2["plate_clamp"]
+    assert np.array_equal(data2["x"][f2:f2 + c2], base)
+    # without a tank: no base (a clamp box alone does not say where the solid is)
+    _, blocks3 = case(0.0, tanks=False)
+    assert "plate_clamp" not in blocks3
 
 
 def test_face_clamp_wall_block_name_clash_is_a_config_error(tmp_path):
