@@ -57,7 +57,9 @@
 #   134 particles left the domain by then (splashes over the open tank's right wall). The
 #   refinement (dp = 0.001) is not run. walls.guard: reflect (parsph.boundary.guard, off by
 #   default) keeps fluid out of the floor in the first 0.07 s (deepest 0.000 dp against -0.423 dp);
-#   not run through the impact yet.
+#   not run through the impact yet. Since 2026-12-15 (after this run) the clamp box under the
+#   floor is filled with wall particles (the clamp base, generate.clamp_walls: 208 walls around
+#   the root below the floor's layers), so a particle there no longer stands in a void.
 #   The measurements below ran without the contact force.
 # The gate: its lift reaches 15 g, and Adami's (g - a_w) term then gave the gate particles above
 #   the water's top corner a negative pressure that pulled the corner into the gate, which carried
