@@ -93,8 +93,9 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
                 # held rigid): the base fills only its part behind the tank walls, outside every
                 # tank's interior, structure and fluid block; without a tank, none
                 x = outside_structures(outside(x, list(case.walls.tanks) + list(case.fluid_blocks)))
-                if not case.walls.tanks:
-                    x = x[:0]
+                moving = {m.group for m in case.walls.motions}
+                if not case.walls.tanks or (b.clamped_to is None and any(t.name in moving for t in case.walls.tanks)):
+                    x = x[:0]  # no tank, or a moving tank the clamp does not move with (advisories())
             if len(x):
                 blocks.append(generate.Block(generate.clamp_wall_name(b), WALL, x))
     n = sum(b.n for b in blocks)

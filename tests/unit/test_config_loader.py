@@ -581,6 +581,18 @@ time: {{end: 0.001}}
     # without a tank: no base (a clamp box alone does not say where the solid is)
     _, blocks3 = case(0.0, tanks=False)
     assert "plate_clamp" not in blocks3
+    # a moving tank: the base only where the clamp moves with it (clamped_to: the base is carried
+    # with the clamped particles, Simulation._build_mounted); a clamp fixed in space under a moving
+    # floor gets none (it is flagged by advisories())
+    case(0.0)  # the file with the tank again
+    p = tmp_path / "c5.yaml"
+    roll = "  motions:\n    - {group: tank, kind: rotation, angle: '0.1 * t', center: [0.4, 0.0]}\n"
+    text = p.read_text().replace("structures:", roll + "structures:")
+    p.write_text(text)
+    assert "plate_clamp" not in {name for name, *_ in generate_particles(load_case(str(p), Case))[1]}
+    p.write_text(text.replace("material:", "clamped_to: tank, material:"))
+    _, table5 = generate_particles(load_case(str(p), Case))
+    assert {name: count for name, _, _, count in table5}["plate_clamp"] == 208
 
 
 def test_face_clamp_wall_block_name_clash_is_a_config_error(tmp_path):
