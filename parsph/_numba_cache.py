@@ -8,12 +8,12 @@ sph.smoothing), so an edit or a ``git pull`` that changes smoothing.py alone wou
 kernel that inlines it running the old code from the cache. Keying the directory by a hash of
 all of parsph's sources makes any change start a fresh cache.
 
-Where: ``$NUMBA_CACHE_DIR/parsph-<key>`` when NUMBA_CACHE_DIR is set, else
-``$XDG_CACHE_HOME/parsph/numba-cache/parsph-<key>`` (``~/.cache`` without XDG_CACHE_HOME), with
+Where: ``$NUMBA_CACHE_DIR/parsph-src-<key>`` when NUMBA_CACHE_DIR is set, else
+``$XDG_CACHE_HOME/parsph/numba-cache/parsph-src-<key>`` (``~/.cache`` without XDG_CACHE_HOME), with
 ``-serial`` / ``-boundscheck`` appended under PARSPH_SERIAL_KERNELS=1 / NUMBA_BOUNDSCHECK=1 (numba's
 cache index ignores such compile options too, numba#6845, so they need a directory of their own). The
 key is the first 12 hex digits of the SHA-256 over the relative paths and contents of
-``parsph/**/*.py``, read once at import (about 0.6 MB, a few ms). Sibling ``parsph-*`` directories
+``parsph/**/*.py``, read once at import (about 0.6 MB, a few ms). Sibling ``parsph-src-*`` directories
 untouched for more than a day are deleted beyond the newest ``KEEP``, so switching versions does
 not fill the disk. ``parsph info`` prints the directory in use.
 """
@@ -21,11 +21,16 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shutil
 import sys
 import time
 
 KEEP = 4  # newest sibling cache directories kept (other versions of the sources)
+PREFIX = "parsph-src-"
+# the names configure() makes; nothing else is ever taken for one (a user's own
+# NUMBA_CACHE_DIR such as $SCRATCH/parsph-numba, jobs/env.sh's parsph-numba-<jobid>)
+VERSIONED = re.compile(r"^parsph-src-[0-9a-f]{12}(-serial)?(-boundscheck)?$")
 PRUNE_AGE_S = 86400.0  # never delete a directory used within the last day (a run of another version)
 
 
@@ -51,17 +56,17 @@ def base_dir() -> str:
     if base:
         base = os.path.normpath(base)
         # a process started by a parsph process inherits the versioned directory: use its parent
-        return os.path.dirname(base) if os.path.basename(base).startswith("parsph-") else base
+        return os.path.dirname(base) if VERSIONED.match(os.path.basename(base)) else base
     xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return os.path.join(xdg, "parsph", "numba-cache")
 
 
 def prune(base: str, current: str, keep: int = KEEP, age_s: float = PRUNE_AGE_S) -> list[str]:
-    """Delete ``parsph-*`` directories in ``base`` other than ``current`` beyond the ``keep``
+    """Delete versioned directories (``parsph-src-<key>``) in ``base`` other than ``current`` beyond the ``keep``
     newest (by modification time), if untouched for ``age_s``. Returns the deleted paths; errors
     (another rank deleting the same directory, permissions) are ignored."""
     try:
-        names = [n for n in os.listdir(base) if n.startswith("parsph-")]
+        names = [n for n in os.listdir(base) if VERSIONED.match(n)]
     except OSError:
         return []
     dirs = []
@@ -91,7 +96,7 @@ def configure() -> str:
     # compile switches that numba's cache index does not see either (target options, numba#6845)
     flags = "".join(f"-{name}" for var, name in (("PARSPH_SERIAL_KERNELS", "serial"), ("NUMBA_BOUNDSCHECK", "boundscheck"))
                     if os.environ.get(var, "0") not in ("", "0"))
-    path = os.path.join(base, f"parsph-{source_key(root)}{flags}")
+    path = os.path.join(base, f"{PREFIX}{source_key(root)}{flags}")
     os.environ["NUMBA_CACHE_DIR"] = path  # numba reads it when numba.core.config is imported
     cfg = sys.modules.get("numba.core.config")
     if cfg is not None:  # numba already imported by the caller: set its live configuration

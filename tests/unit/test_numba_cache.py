@@ -40,33 +40,38 @@ def _cache_dir_in_child(env_dir):
 
 
 def test_the_cache_lives_under_numba_cache_dir_and_is_not_nested_in_children(tmp_path):
-    want = str(tmp_path / f"parsph-{nc.source_key(str(PKG))}")
+    want = str(tmp_path / f"parsph-src-{nc.source_key(str(PKG))}")
     assert _cache_dir_in_child(tmp_path) == [want, want]
     assert os.path.isdir(want)
     # a child process inherits the versioned directory (os.environ): it keeps using it
     assert _cache_dir_in_child(want) == [want, want]
+    # a user's own directory named like ours is a base like any other
+    mine = tmp_path / "parsph-numba"
+    inner = str(mine / f"parsph-src-{nc.source_key(str(PKG))}")
+    assert _cache_dir_in_child(mine) == [inner, inner]
 
 
 def test_prune_keeps_the_newest_the_current_and_the_recently_used(tmp_path):
     old = time.time() - 3 * 86400
     made = []
     for k in range(7):
-        p = tmp_path / f"parsph-{k:012d}"
+        p = tmp_path / f"parsph-src-{k:012d}"
         p.mkdir()
         os.utime(p, (old + k, old + k))  # k = 6 newest
         made.append(p)
-    recent = tmp_path / "parsph-recent000000"
+    recent = tmp_path / "parsph-src-00000000000a"
     recent.mkdir()  # used an hour ago by a run of another version: never deleted
     os.utime(recent, (time.time() - 3600,) * 2)
-    other = tmp_path / "not-ours"
-    other.mkdir()
-    os.utime(other, (old, old))
+    for name in ("not-ours", "parsph-numba", "parsph-numba-4711"):  # a user's or a job's own cache
+        (tmp_path / name).mkdir()
+        os.utime(tmp_path / name, (old, old))
     current = made[0]  # the oldest, but the one in use
     gone = nc.prune(str(tmp_path), str(current), keep=4)
     left = sorted(p.name for p in tmp_path.iterdir())
     # kept: the 4 newest by mtime (recent, 6, 5, 4), the current one, and what is not ours
     assert sorted(Path(g).name for g in gone) == [made[k].name for k in (1, 2, 3)]
-    assert left == sorted([recent.name, "not-ours"] + [made[k].name for k in (0, 4, 5, 6)])
+    assert left == sorted([recent.name, "not-ours", "parsph-numba", "parsph-numba-4711"]
+                          + [made[k].name for k in (0, 4, 5, 6)])
 
 
 def test_debugging_switches_get_their_own_directory(tmp_path, monkeypatch):
@@ -87,4 +92,4 @@ def test_debugging_switches_get_their_own_directory(tmp_path, monkeypatch):
             monkeypatch.setenv(k, v)
         assert nc.base_dir() == str(tmp_path)
         got = nc.configure()
-        assert got == str(tmp_path / f"parsph-{key}{suffix}")
+        assert got == str(tmp_path / f"parsph-src-{key}{suffix}")
