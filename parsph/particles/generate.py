@@ -138,12 +138,12 @@ def clamp_wall_name(spec) -> str:
 
 def aligned_lattice(origin, lo, hi, dp) -> np.ndarray:
     """The cell centres origin + (k + ½) dp (the lattice of a block whose lower corner is origin)
-    that lie in the closed box [lo, hi], x index fastest."""
+    whose cells [centre ± dp/2] lie in the box [lo, hi], x index fastest."""
     origin = np.asarray(origin, float)
     axes = []
     for d in range(origin.size):
-        k0 = int(np.ceil((lo[d] - origin[d]) / dp - 0.5 - 1e-9))
-        k1 = int(np.floor((hi[d] - origin[d]) / dp - 0.5 + 1e-9))
+        k0 = int(np.ceil((lo[d] - origin[d]) / dp - 1e-9))
+        k1 = int(np.floor((hi[d] - origin[d]) / dp - 1.0 + 1e-9))
         axes.append(origin[d] + (np.arange(k0, k1 + 1) + 0.5) * dp)
     grids = np.meshgrid(*axes[::-1], indexing="ij")
     return np.stack([g.ravel() for g in grids[::-1]], axis=1)
