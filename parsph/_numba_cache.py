@@ -88,7 +88,8 @@ def prune(base: str, current: str, keep: int = KEEP, age_s: float = PRUNE_AGE_S)
 
 
 def configure() -> str:
-    """Point numba's cache at the directory of these sources; returns it. Called by
+    """Point numba's cache at the directory of these sources; returns it (or, where it cannot
+    be created, NUMBA_CACHE_DIR as it was, '' if unset: numba's own choice). Called by
     parsph/__init__.py before any kernel module is imported (numba picks a function's cache
     location when the function is decorated)."""
     root = os.path.dirname(os.path.abspath(__file__))
@@ -97,14 +98,19 @@ def configure() -> str:
     flags = "".join(f"-{name}" for var, name in (("PARSPH_SERIAL_KERNELS", "serial"), ("NUMBA_BOUNDSCHECK", "boundscheck"))
                     if os.environ.get(var, "0") not in ("", "0"))
     path = os.path.join(base, f"{PREFIX}{source_key(root)}{flags}")
+    try:
+        os.makedirs(path, exist_ok=True)
+        os.utime(path)  # marks this version as in use for prune()
+        usable = os.access(path, os.W_OK)
+    except OSError:
+        usable = False
+    if not usable:
+        # e.g. a read-only home on a compute node: leave numba's own choice (with the user's
+        # NUMBA_CACHE_DIR numba reports the problem itself); returns that choice
+        return os.environ.get("NUMBA_CACHE_DIR", "")
     os.environ["NUMBA_CACHE_DIR"] = path  # numba reads it when numba.core.config is imported
     cfg = sys.modules.get("numba.core.config")
     if cfg is not None:  # numba already imported by the caller: set its live configuration
         cfg.CACHE_DIR = path
-    try:
-        os.makedirs(path, exist_ok=True)
-        os.utime(path)  # marks this version as in use for prune()
-    except OSError:
-        pass  # numba reports an unwritable cache itself
     prune(base, path)
     return path

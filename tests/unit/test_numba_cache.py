@@ -93,3 +93,21 @@ def test_debugging_switches_get_their_own_directory(tmp_path, monkeypatch):
         assert nc.base_dir() == str(tmp_path)
         got = nc.configure()
         assert got == str(tmp_path / f"parsph-src-{key}{suffix}")
+
+
+def test_an_unwritable_cache_base_leaves_numbas_choice(tmp_path):
+    """A read-only place for the cache (a compute node's home): parsph leaves NUMBA_CACHE_DIR as
+    it was instead of pointing numba at a directory it cannot create."""
+    if os.geteuid() == 0:
+        base = "/proc/parsph-no-such-dir"  # root may write anywhere else
+    else:
+        ro = tmp_path / "ro"
+        ro.mkdir()
+        ro.chmod(0o500)
+        base = str(ro)
+    env = dict(os.environ)
+    env.pop("NUMBA_CACHE_DIR", None)
+    env["XDG_CACHE_HOME"] = base
+    code = "import os, parsph; print(repr(parsph.NUMBA_CACHE_DIR), repr(os.environ.get('NUMBA_CACHE_DIR')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True).stdout
+    assert out.split() == ["''", "None"]
