@@ -36,7 +36,10 @@
 # Tiers: CI   (this file, dp = 0.0125: 4 particles across the plate, 0.2 s; the criteria average
 #             over t >= 0.1 s; at 4 across they report, the full tier judges)
 #        full --set particles.dp=0.005 --set time.end=1.0 --set "report.criteria[0].window=[0.5]"
-#             (10 across, criterion 5 %; hours here)
+#             (10 across, criterion 5 %; on 2 ranks ~2.5 h of quiet machine here since 2026-12-15:
+#             parallel.axis 0 and the structure passes of fcff547). Run 2026-12-15, unfinished
+#             (to be continued from its checkpoint): mean deflection over 0.1..0.455 s -7.213e-5 m,
+#             +5.29 % (0.1-s windows +5.0 .. +5.7 %); the criterion's window (t >= 0.5 s) not reached
 #        single-rate comparison: --set fsi.subcycling=false
 case:
   name: hydrostatic_plate_2d
