@@ -91,11 +91,13 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
             if b.clamp_nodes == "fill":
                 # a clamp box is a selection region too (it may reach into the tank, around a plate
                 # held rigid): the base fills only its part behind the tank walls, outside every
-                # tank's interior, structure and fluid block; without a tank, none
-                x = outside_structures(outside(x, list(case.walls.tanks) + list(case.fluid_blocks)))
+                # tank's interior, structure and fluid block; none without a tank or under a moving
+                # tank the clamp does not move with (advisories())
                 moving = {m.group for m in case.walls.motions}
                 if not case.walls.tanks or (b.clamped_to is None and any(t.name in moving for t in case.walls.tanks)):
-                    x = x[:0]  # no tank, or a moving tank the clamp does not move with (advisories())
+                    x = x[:0]
+                else:
+                    x = outside_structures(outside(x, list(case.walls.tanks) + list(case.fluid_blocks)))
             if len(x):
                 blocks.append(generate.Block(generate.clamp_wall_name(b), WALL, x))
     n = sum(b.n for b in blocks)
