@@ -940,9 +940,23 @@ class Simulation:
              seen with vbar, their velocity averaged over the previous step; the coupling force
              afsi of the corrector evaluation (fluid at t^n+1/2) is kept;
           2. the structures advance from t^n to t^n + dt_f in n_sub = ceil(dt_f / dt_s) equal
-             predictor-corrector sub-steps (dt_s: CFL with the p-wave speed), with afsi held;
+             sub-steps (dt_s: CFL with the p-wave speed), with afsi held, each the midpoint
+             predictor-corrector with ONE rate evaluation, at the predicted state:
+                 x* = x^k + dt_s/2 v^k,  v* = v^k,   a* = a(x*, v*)
+                 v^{k+1} = v^k + dt_s a*,  x^{k+1} = x^k + dt_s/2 (v^k + v^{k+1})
+             (the drift-kick-drift leapfrog: symplectic, second order, stable for
+             omega dt_s < 2). The fluid's predictor-corrector also evaluates the rates at the step
+             start, to kick v* = v^n + dt/2 a^n; for the structure that evaluation fed nothing
+             but RS, the one velocity-dependent term (its dissipation of approaching pairs now
+             sees v^k, half a sub-step old), and DHGC's error history (now sampled at x*): the
+             elastic and hourglass forces depend on x* alone, so with RS off and a constant alpha
+             the sub-step is bit for bit the two-evaluation one
+             (tests/unit/test_fsi.py::test_structure_substep_needs_one_evaluation), at half the
+             cost. The structure is most of a sub-cycled step: case 4's full tier 61 % of it,
+             ~115 evaluations per fluid step before (2026-12-15, session 18; benchmarks/README.md);
           3. vbar = (x_s^{n+1} - x_s^n) / dt_f, which is exactly the time average of the
              sub-steps' velocity (each sub-step moves x by dt_s (v^k + v^{k+1})/2).
+        Single-rate steps (advance) keep the two evaluations for fluid and structure alike.
         """
         s, c = self.store, self.case
         self.ensure_neighbours(step_start=True)
@@ -977,14 +991,11 @@ class Simulation:
             h = dt / nsub
             self.substeps = nsub
             for k in range(nsub):
-                if self.mounted:  # carried clamps at the sub-stage times (_apply_mounted)
-                    self._apply_mounted(self.t + k * h)
                 integrator.save_rows(s.x, s.v, s.x0, s.v0, rows)
-                self.structure_rates(push_history=True)
-                integrator.predict_rows(s.x, s.v, s.x0, s.v0, s.a, s.fixed, rows, h)
-                if self.mounted:
+                integrator.drift_rows(s.x, s.x0, s.v0, s.fixed, rows, h)
+                if self.mounted:  # carried clamps at the sub-step's midpoint (_apply_mounted)
                     self._apply_mounted(self.t + (k + 0.5) * h)
-                self.structure_rates()
+                self.structure_rates(push_history=True)
                 integrator.correct_rows(s.x, s.v, s.x0, s.v0, s.a, s.fixed, rows, h)
             if self.mounted:
                 self._apply_mounted(self.t + dt)

@@ -832,18 +832,13 @@ class DeviceStepper:
             h = dt / nsub
             hh = 0.5 * h
             sim.substeps = nsub
-            for k in range(nsub):
-                if sim.mounted:  # carried clamps at the sub-stage times, as the CPU
-                    self.apply_mounted(sim.t + k * h)
+            for k in range(nsub):  # as the CPU (Simulation._advance_multirate): one evaluation per sub-step
                 for db in self.bodies:
                     K.launch(K.k_save_rows, db.n, d["x"], d["v"], d["x0"], d["v0"], db.idx, db.n)
-                self.structure_rates(push_history=True)
-                for db in self.bodies:
-                    K.launch(K.k_predict_rows, db.n, d["x"], d["v"], d["x0"], d["v0"], d["a"], d["fixed"], db.idx, hh,
-                             db.n)
-                if sim.mounted:
+                    K.launch(K.k_drift_rows, db.n, d["x"], d["x0"], d["v0"], d["fixed"], db.idx, hh, db.n)
+                if sim.mounted:  # carried clamps at the sub-step's midpoint, as the CPU
                     self.apply_mounted(sim.t + (k + 0.5) * h)
-                self.structure_rates()
+                self.structure_rates(push_history=True)
                 for db in self.bodies:
                     K.launch(K.k_correct_rows, db.n, d["x"], d["v"], d["x0"], d["v0"], d["a"], d["fixed"], db.idx, h,
                              hh, db.n)

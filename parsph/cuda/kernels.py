@@ -519,13 +519,12 @@ def k_save_rows(x, v, x0, v0, rows, n):
 
 
 @KERNEL_JIT
-def k_predict_rows(x, v, x0, v0, a, fixed, rows, hdt, n):
+def k_drift_rows(x, x0, v0, fixed, rows, hdt, n):
     r = cuda.grid(1)
     if r < n:
         i = rows[r]
         if fixed[i] == 0:
             for d in range(x.shape[1]):
-                v[i, d] = v0[i, d] + hdt * a[i, d]
                 x[i, d] = x0[i, d] + hdt * v0[i, d]
 
 

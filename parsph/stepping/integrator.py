@@ -99,14 +99,16 @@ def save_rows(x, v, x0, v0, rows):
 
 
 @SERIAL_JIT
-def predict_rows(x, v, x0, v0, a, fixed, rows, dt):
+def drift_rows(x, x0, v0, fixed, rows, dt):
+    """The structure sub-step's predictor: x* = x^n + dt/2 v^n (v* = v^n, which save_rows left in
+    v). That is predict's position without predict's half kick v^n + dt/2 a^n: see
+    Simulation._advance_multirate for why the sub-step needs no rate evaluation at its start."""
     dim = x.shape[1]
     hdt = 0.5 * dt
     for r in range(rows.shape[0]):
         i = rows[r]
         if fixed[i] == 0:
             for d in range(dim):
-                v[i, d] = v0[i, d] + hdt * a[i, d]
                 x[i, d] = x0[i, d] + hdt * v0[i, d]
 
 

@@ -412,11 +412,11 @@ def kernel_checks(yaml_path, sets) -> dict:
     arrs = [a.copy() for a in (s.x, s.v, s.x0, s.v0)]
     devs = [up(a) for a in arrs]
     integrator.save_rows(*arrs, rows)
-    integrator.predict_rows(*arrs, s.a, s.fixed, rows, 1e-4)
+    integrator.drift_rows(arrs[0], arrs[2], arrs[3], s.fixed, rows, 1e-4)
     integrator.correct_rows(*arrs, s.a, s.fixed, rows, 1e-4)
     R_ = up(rows.astype(np.int64))
     K.launch(K.k_save_rows, len(rows), *devs, R_, len(rows))
-    K.launch(K.k_predict_rows, len(rows), *devs, up(s.a), up(s.fixed), R_, 0.5 * 1e-4, len(rows))
+    K.launch(K.k_drift_rows, len(rows), devs[0], devs[2], devs[3], up(s.fixed), R_, 0.5 * 1e-4, len(rows))
     K.launch(K.k_correct_rows, len(rows), *devs, up(s.a), up(s.fixed), R_, 1e-4, 0.5 * 1e-4, len(rows))
     out["integrator"] = max(rel, max(_rel(d.copy_to_host(), a) for d, a in zip(devs, arrs)))
 

@@ -88,6 +88,67 @@ def test_subcycling_matches_single_rate(tmp_path):
     assert np.linalg.norm(tips["true"] - tips["false"]) < 0.01 * d, tips
 
 
+def _two_evaluation_substeps(monkeypatch, sim):
+    """Make the sub-steps those before 2026-12-15 (session 18): a rate evaluation at the sub-step's
+    start kicks v* = v^k + dt_s/2 a^k before the one at the predicted state (the fluid's scheme)."""
+    from parsph.stepping import integrator
+
+    drift = integrator.drift_rows
+
+    def drift_with_start_evaluation(x, x0, v0, fixed, rows, dt):
+        s = sim.store
+        sim.structure_rates(push_history=True)
+        free = rows[s.fixed[rows] == 0]
+        s.v[free] = s.v0[free] + (0.5 * dt) * s.a[free]
+        drift(x, x0, v0, fixed, rows, dt)
+
+    monkeypatch.setattr(integrator, "drift_rows", drift_with_start_evaluation)
+
+
+def _substepped_plate(tmp_path, monkeypatch, old, *sets):
+    sim = sim_of("fsi_smoke_2d.yaml", tmp_path, "structures[0].material.E=2e6", "fsi.added_mass_limit=0",
+                 "fsi.interface_limit=0", *sets)
+    if old:
+        _two_evaluation_substeps(monkeypatch, sim)
+    s = sim.store
+    X0 = {int(g): s.X[i].copy() for i, g in enumerate(s.gid) if s.ptype[i] == SOLID}
+    while sim.t < 0.06 - 1e-12:
+        sim.advance()
+    assert sim.substeps > 1
+    sol = np.flatnonzero(s.ptype[: s.n_owned] == SOLID)
+    order = sol[np.argsort(s.gid[sol])]
+    u = s.x[order] - np.array([X0[int(g)] for g in s.gid[order]])
+    monkeypatch.undo()
+    return u, s.v[order].copy()
+
+
+@pytest.mark.parametrize("hourglass", ["none", "constant"])
+def test_structure_substep_needs_one_evaluation(tmp_path, monkeypatch, hourglass):
+    """The sub-step's rate evaluation at its start fed only RS (the one velocity-dependent force)
+    and DHGC's history: without RS and with a constant alpha, one evaluation at the predicted state
+    gives the two-evaluation sub-steps' plate bit for bit, through the impact of the smoke dam
+    break (Simulation._advance_multirate)."""
+    sets = ("structures[0].riemann=false", f"structures[0].hourglass.kind={hourglass}",
+            "structures[0].hourglass.alpha=1")
+    u1, v1 = _substepped_plate(tmp_path / "one", monkeypatch, False, *sets)
+    u2, v2 = _substepped_plate(tmp_path / "two", monkeypatch, True, *sets)
+    assert np.abs(u1).max() > 1e-5  # the impact has bent the plate
+    assert np.array_equal(u1, u2) and np.array_equal(v1, v2)
+
+
+def test_structure_substep_with_rs_and_dhgc_stays_with_two_evaluations(tmp_path, monkeypatch):
+    """With the enhanced model (RS sees the sub-step's start velocity, DHGC samples its error at
+    the midpoint) the plate's displacement field stays within 0.5 % (of its largest value) of the
+    two-evaluation sub-steps' at t = 0.06 s of the smoke dam break's impact (measured 2026-12-15:
+    0.39 %; the most displaced particle 0.13 %)."""
+    u1, _ = _substepped_plate(tmp_path / "one", monkeypatch, False)
+    u2, _ = _substepped_plate(tmp_path / "two", monkeypatch, True)
+    scale = np.abs(u2).max()
+    assert scale > 1e-5
+    assert not np.array_equal(u1, u2)  # RS does see the changed velocity
+    assert np.abs(u1 - u2).max() < 5e-3 * scale, np.abs(u1 - u2).max() / scale
+
+
 def test_fsi_restart_is_bitwise(tmp_path):
     args = ["--quiet"]
     full, part = tmp_path / "full", tmp_path / "part"

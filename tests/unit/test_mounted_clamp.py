@@ -96,9 +96,10 @@ def test_a_carried_clamp_turns_the_plate_with_its_base(tmp_path):
 
 
 def test_subcycled_steps_move_the_carried_clamp_at_every_structure_sub_stage(tmp_path, monkeypatch):
-    """Multi-rate steps: the clamp moves with the tank inside the structure sub-cycle (at t + k h and
-    t + (k + 1/2) h, then t + dt), so that vbar, the velocity the fluid sees, is the clamp's mean
-    velocity over the step; a single-rate step moves it with the walls."""
+    """Multi-rate steps: the clamp moves with the tank inside the structure sub-cycle (at each
+    sub-step's midpoint t + (k + 1/2) h, where the sub-step's one rate evaluation is, then at
+    t + dt), so that vbar, the velocity the fluid sees, is the clamp's mean velocity over the step;
+    a single-rate step moves it with the walls."""
     sim = _sim(tmp_path, ROLLING_FSI)
     assert sim.subcycle and sim.mounted
     times = []
@@ -111,8 +112,9 @@ def test_subcycled_steps_move_the_carried_clamp_at_every_structure_sub_stage(tmp
     nsub = sim.substeps
     assert nsub > 1
     h = dt / nsub
-    last = times[-(2 * nsub + 1):]
-    expect = [t0 + k * h for k in range(nsub) for k in (k, k + 0.5)] + [t0 + dt]
+    last = times[-(nsub + 1):]
+    expect = [t0 + (k + 0.5) * h for k in range(nsub)] + [t0 + dt]
+    assert len(times) == 3 * (nsub + 1)  # nothing else moves it (nsub is the same in the three steps)
     assert np.allclose(last, expect, rtol=0, atol=1e-15)
     assert _clamp_pose_error(sim) < 1e-15
     fixed = np.flatnonzero((s.ptype == SOLID) & (s.fixed != 0))
