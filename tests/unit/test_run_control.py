@@ -187,21 +187,48 @@ def test_progress_eta_follows_the_current_step():
     lines = []
     log = Log(quiet=True)
     log.info = lines.append
-    p = Progress(log, every=0.0, t_end=1.0, n_particles=10, step0=0)
-    p.last = 0.0
+    p = Progress(log, every=0.0, t_end=1.0, n_particles=10, step0=0, window=15.0)
+    p.marks = [(0.0, 0)]
     # 100 steps of 1e-3 s in 10 s: 900 steps left at 0.1 s each
     assert p.eta(0.1, 100, 1e-3, 10.0) == pytest.approx(90.0)
-    p.last, p.last_step = 10.0, 100
+    p.marks = [(0.0, 0), (10.0, 100)]
     # the step drops to 5e-5 s: the next 100 steps (another 10 s) reach t = 0.105; 19 900 steps left
     eta = p.eta(0.105, 200, 5e-5, 20.0)
     assert eta == pytest.approx(0.895 / 5e-5 * 0.1)
     average = 20.0 * (1 - 0.105) / 0.105  # the old estimate: elapsed x remaining / done fraction
     assert eta > 10 * average
     assert p.eta(1.0, 300, 5e-5, 30.0) == 0.0
-    p.last, p.last_step = 20.0, 200
+    p.marks = [(20.0, 200)]
     assert p.eta(0.5, 200, 5e-5, 30.0) == float("inf")  # no step since the last line
     p.update(0.2, 300, 5e-5, force=True)
-    assert len(lines) == 1 and "ETA" in lines[0] and p.last_step == 300
+    assert len(lines) == 1 and "ETA" in lines[0] and p.marks[-1][1] == 300
+
+
+def test_progress_eta_averages_the_window_and_forgets_compilation():
+    """Lines every 5 s whose intervals alternate 8 and 12 steps (output writes, list builds): the
+    ETA over the 60-s window stays within 5 % of the true 10 steps per 5 s, where one interval's
+    rate swings it by +-20 %; a first interval of 50 s of compilation for 10 steps is forgotten
+    once it has left the window."""
+    from parsph.log import Log, Progress
+
+    def run(window):
+        p = Progress(Log(quiet=True), every=5.0, t_end=1.0, n_particles=1, step0=0, window=window)
+        now, step = 50.0, 10
+        p.marks = [(0.0, 0), (now, step)]  # the first line: compilation
+        dt, ratios = 1e-4, []
+        for k in range(30):
+            now += 5.0
+            step += 8 if k % 2 else 12
+            t = step * dt
+            true_eta = (1.0 - t) / dt * 0.5  # 0.5 s per step on average
+            ratios.append(p.eta(t, step, dt, now) / true_eta)
+            p.mark(now, step)
+        return ratios
+
+    windowed, one_line = run(Progress.WINDOW), run(5.0)
+    assert windowed[0] > 3  # the window still holds the compilation
+    assert all(abs(r - 1) < 0.05 for r in windowed[13:]), windowed
+    assert max(abs(r - 1) for r in one_line[1:]) > 0.15  # one interval's rate: the old estimate
 
 
 # the smoke dam break in a brim-full tank (0.5 x 0.3 m, water 0.2 x 0.3 m): the run-up on the
