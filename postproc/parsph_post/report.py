@@ -4,7 +4,8 @@
 
     {"case": <case.name>,
      "criteria": [{"name", "kind", "value", "target", "passed", "informational", "detail"}, ...],
-     "passed": <every non-informational criterion passed>}
+     "passed": <every non-informational criterion passed>,
+     "run": {"state", "time", "time_end", "message"}}   (status.json and time.end, when there is a status.json)
 
 Non-finite values are stored as ``null``. A criterion that cannot be evaluated (missing file
 or field, bad axis ...) is stored with ``passed: false`` and ``detail: "error: ..."``, and the
@@ -73,11 +74,44 @@ def evaluate_all(run: Run, checked: list[dict], *, series: bool = False):
     return rows, results, errors
 
 
+def run_state(run: Run) -> dict | None:
+    """How far the run got: status.json's state, time and message with the config's time.end
+    (None without a readable status.json). A run stopped by --max-wall, a signal or
+    time.max_steps says "incomplete": its criteria see only the data written until then, which a
+    time window (e.g. "the second half of the run") may cover only in part."""
+    try:
+        st = run.status()
+    except PostError:
+        return None
+    try:
+        end = (run.config.get("time") or {}).get("end")
+    except (PostError, AttributeError):
+        end = None
+    return {"state": st.get("state"), "time": st.get("time"), "time_end": end, "message": st.get("message", "")}
+
+
 def build_report(run: Run) -> tuple[dict, list[str]]:
     """Evaluate ``run``'s criteria; return the report.json dict and the evaluation errors."""
     rows, _, errors = evaluate_all(run, configured_criteria(run))
     passed = all(r["passed"] for r in rows if not r["informational"]) and not errors
-    return {"case": run.case_name, "criteria": rows, "passed": bool(passed)}, errors
+    report = {"case": run.case_name, "criteria": rows, "passed": bool(passed)}
+    state = run_state(run)
+    if state is not None:
+        report["run"] = state
+    return report, errors
+
+
+def unfinished_note(report: dict) -> str | None:
+    """A line for the table when the run did not finish (report["run"]), else None."""
+    st = report.get("run")
+    if not st or st.get("state") in (None, "finished"):
+        return None
+    t, end = st.get("time"), st.get("time_end")
+    at = f" at t = {t:.6g} s" if isinstance(t, (int, float)) else ""
+    of = f" of time.end = {end:g} s" if isinstance(end, (int, float)) else ""
+    why = f" ({st['message']})" if st.get("message") else ""
+    return (f"note: the run is not finished: status.json says '{st['state']}'{at}{of}{why}; the criteria "
+            "use the data written until then (continue it with parsph run ... --restart auto)")
 
 
 def write_report(run: Run, report: dict, path: str | Path | None = None) -> Path:
@@ -116,5 +150,8 @@ def format_table(report: dict) -> str:
     out.append("")
     out += [f"{r['name']}: {r['detail']}" for r in report["criteria"]]
     out.append("")
+    note = unfinished_note(report)
+    if note:
+        out += [note, ""]
     out.append("PASSED" if report["passed"] else "FAILED")
     return "\n".join(out)

@@ -55,6 +55,26 @@ def test_bottom_pressure_passes_on_hydrostatic_lattice_and_report_json(tmp_path,
     assert rows["very_still"]["passed"] is False and rows["very_still"]["informational"] is True
 
 
+def test_report_says_when_the_run_did_not_finish(tmp_path, capsys):
+    """A run stopped before time.end (--max-wall: status 'incomplete') is reported with a note
+    under the table and its state in report.json; the criteria still judge the data there is."""
+    run = _hydrostatic_run(tmp_path)
+    assert main(["report", str(run)]) == 0
+    out = capsys.readouterr().out
+    assert "not finished" not in out
+    assert json.loads((run / "report.json").read_text())["run"]["state"] == "finished"
+    cfg = run / "config_resolved.yaml"
+    cfg.write_text(cfg.read_text() + "time:\n  end: 5.0\n")
+    (run / "status.json").write_text(json.dumps({"state": "incomplete", "exit_code": 75, "step": 20,
+                                                 "time": 2.0, "message": "SIGTERM"}))
+    assert main(["report", str(run)]) == 0
+    out = capsys.readouterr().out
+    assert "note: the run is not finished: status.json says 'incomplete' at t = 2 s of time.end = 5 s (SIGTERM)" in out
+    rep = json.loads((run / "report.json").read_text())
+    assert rep["run"] == {"state": "incomplete", "time": 2.0, "time_end": 5.0, "message": "SIGTERM"}
+    assert rep["passed"] is True
+
+
 def test_bottom_pressure_fails_when_pressure_scaled(tmp_path):
     run = _hydrostatic_run(tmp_path, scale=1.05)
     assert main(["report", str(run)]) == 1
