@@ -36,10 +36,15 @@
 # Tiers: CI   (this file, dp = 0.0125: 4 particles across the plate, 0.2 s; the criteria average
 #             over t >= 0.1 s; at 4 across they report, the full tier judges)
 #        full --set particles.dp=0.005 --set time.end=1.0 --set "report.criteria[0].window=[0.5]"
-#             (10 across, criterion 5 %; on 2 ranks ~2.5 h of quiet machine here since 2026-12-15:
-#             parallel.axis 0 and the structure passes of fcff547). Run 2026-12-15, unfinished
-#             (to be continued from its checkpoint): mean deflection over 0.1..0.455 s -7.213e-5 m,
-#             +5.29 % (0.1-s windows +5.0 .. +5.7 %); the criterion's window (t >= 0.5 s) not reached
+#             (10 across, criterion 5 %; ~2.1 h here on 1 rank x 2 threads, 0.70 M particle-steps/s, since
+#             the one-evaluation structure sub-steps of 2026-12-15, session 18). Run 2026-12-15 (session
+#             18, 1 rank x 2 threads, stopped by --max-wall at t = 0.920 s of 1.0: the session's end):
+#             mean deflection over 0.5..0.920 s -7.2103e-5 m, **+5.26 %: FAILS the 5 % bar** (range
+#             -7.40e-5 .. -7.00e-5 m; 0.1-s windows from 0.1 s +5.31 / +5.01 / +5.34 / +5.67 / +5.32 /
+#             +5.02 / +5.33 / +5.62 %: the column's slow oscillation); drift over the last 0.1 s
+#             0.31 % (passes 2 %); mean F_y over t >= 0.5 s -19 529 N/m, -0.46 % of the water's weight
+#             (passes 2 %); closest fluid 0.89 dp; fluid mass exact. The miss is the plate's own
+#             (the static SPH plate at alpha = 1: +5.09 %, above): the clamp, first order in dp.
 #        single-rate comparison: --set fsi.subcycling=false
 case:
   name: hydrostatic_plate_2d
