@@ -12,6 +12,10 @@
 # Reference: omega = 24.731 rad/s, T = 0.2541 s, A = V_f c_K / omega = 0.02306 m (V_f = 0.01).
 #   The plane-strain continuum the SPH plate converges to has T = 0.2551-0.2552 s (+0.41-0.45 %,
 #   shear and rotary inertia at H/L = 0.1; cases/reference/cantilever_plane_strain_fe.py).
+# Step: one rate evaluation per step since 2026-12-23 (Simulation._advance_structures; x2 faster).
+#   The CI tier, H/dp = 10, 1 s, before -> after: T = 0.257821 s both, first peak 0.0229822 ->
+#   0.0229821 m, energy drift 1.852 -> 1.854 %, decay 0.448 -> 0.449 %. The other figures below
+#   were measured with the two-evaluation step; the change moves them by as little.
 # Measured, H/dp = 10, 1 s (2026-12-14, 1 thread):
 #   face, DHGC + RS (this file): T = 0.25782 s (+1.46 %), first peak -0.34 %, energy drift
 #     1.85 %, decay over 3 periods 0.45 %: every criterion passes.

@@ -905,6 +905,8 @@ class Simulation:
             return self.device.advance()  # updates t, step, dt, substeps
         if self.subcycle:
             return self._advance_multirate()
+        if self.bodies and not self.has_fluid:
+            return self._advance_structures()
         s = self.store
         self.ensure_neighbours(step_start=True)
         n = s.n_owned
@@ -932,6 +934,36 @@ class Simulation:
         self.t += dt
         self.step += 1
 
+    def _advance_structures(self) -> None:
+        """Single-rate step of a run without fluid (cases 1 and 2, the 3D cantilever): the
+        structure sub-step of _advance_multirate with h = dt, ONE rate evaluation per step:
+            x* = x^n + dt/2 v^n,  v* = v^n,   a* = a(x*, v*)
+            v^{n+1} = v^n + dt a*,  x^{n+1} = x^n + dt/2 (v^n + v^{n+1})
+        (drift-kick-drift leapfrog, second order, stable for omega dt < 2). The fluid's
+        predictor-corrector (advance with fluid) evaluates the rates at the step start as well, to
+        kick v* = v^n + dt/2 a^n; x* does not use that kick, the elastic and hourglass forces depend
+        on the positions alone, so only RS (velocity-dependent: it now sees v^n) and DHGC's error
+        history (now sampled at x*) used it: with RS off and a constant alpha the step is bit for bit
+        the two-evaluation one (tests/unit/test_structure_run.py), at half the cost.
+        Walls and carried clamps move as in advance (t + dt/2 for the evaluation, t + dt after)."""
+        s = self.store
+        self.ensure_neighbours(step_start=True)
+        n = s.n_owned
+        dt = self._clip_dt(self.bodies.time_step(s, self.case.time.cfl, self.comm))
+        self.dt = dt
+        rows = self.solid_rows[self.solid_rows < n]
+        integrator.save_rows(s.x, s.v, s.x0, s.v0, rows)
+        integrator.drift_rows(s.x, s.x0, s.v0, s.fixed, rows, dt)
+        self._apply_motions(self.t + 0.5 * dt)
+        self.ensure_neighbours()
+        n = s.n_owned  # as in advance(): the owned rows after a mid-step rebuild (migration)
+        self.structure_rates(push_history=True)
+        rows = self.solid_rows[self.solid_rows < n]
+        integrator.correct_rows(s.x, s.v, s.x0, s.v0, s.a, s.fixed, rows, dt)
+        self._apply_motions(self.t + dt)
+        self.t += dt
+        self.step += 1
+
     def _advance_multirate(self) -> None:
         """Multi-rate step (DESIGN.md "Time stepping for FSI"; the multi-time-step scheme of
         SPHinXsys, Zhang, Rezavand & Hu 2021 JCP 429):
@@ -956,7 +988,8 @@ class Simulation:
              ~115 evaluations per fluid step before (2026-12-15, session 18; benchmarks/README.md);
           3. vbar = (x_s^{n+1} - x_s^n) / dt_f, which is exactly the time average of the
              sub-steps' velocity (each sub-step moves x by dt_s (v^k + v^{k+1})/2).
-        Single-rate steps (advance) keep the two evaluations for fluid and structure alike.
+        Single-rate steps with fluid (advance) keep the two evaluations for fluid and structure
+        alike; runs without fluid take this sub-step as their step (_advance_structures).
         """
         s, c = self.store, self.case
         self.ensure_neighbours(step_start=True)

@@ -25,6 +25,24 @@ def read_set(path, set_name="fluid"):
     return attrs, clock, sets[set_name]
 
 
+def two_evaluation_steps(monkeypatch, sim):
+    """Make the structure steps (a run without fluid) and sub-steps (sub-cycled FSI) those before
+    2026-12-15 / 2026-12-23: a rate evaluation at the (sub-)step's start kicks
+    v* = v^k + dt/2 a^k before the evaluation at the predicted state (the fluid's scheme)."""
+    from parsph.stepping import integrator
+
+    drift = integrator.drift_rows
+
+    def drift_with_start_evaluation(x, x0, v0, fixed, rows, dt):
+        s = sim.store
+        sim.structure_rates(push_history=True)
+        free = rows[s.fixed[rows] == 0]
+        s.v[free] = s.v0[free] + (0.5 * dt) * s.a[free]
+        drift(x, x0, v0, fixed, rows, dt)
+
+    monkeypatch.setattr(integrator, "drift_rows", drift_with_start_evaluation)
+
+
 def newest(out, sub="checkpoints"):
     files = sorted((Path(out) / sub).glob("checkpoint_" + "[0-9]" * 9 + ".h5"))
     assert files, f"no files in {Path(out) / sub}"

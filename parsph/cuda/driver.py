@@ -765,6 +765,8 @@ class DeviceStepper:
         sim = self.sim
         if sim.subcycle:
             return self._advance_multirate()
+        if sim.bodies and not sim.has_fluid:
+            return self._advance_structures()
         self.ensure_neighbours(step_start=True)
         d, n = self.d, self.n
         self.rates(push_history=True)
@@ -793,6 +795,28 @@ class DeviceStepper:
         if sim.bodies and sim.has_fluid and dt > 0 and sim.case.fsi.structure_acceleration:
             for db in self.bodies:
                 K.launch(K.k_rows_accel, db.n, d["v"], d["v0"], db.idx, dt, d["aw"], db.n)
+        sim.t += dt
+        sim.step += 1
+
+    def _advance_structures(self) -> None:
+        """As Simulation._advance_structures: a run without fluid, one structure evaluation per step."""
+        sim = self.sim
+        self.ensure_neighbours(step_start=True)
+        d = self.d
+        dt = sim._clip_dt(self.structure_dt())
+        sim.dt = dt
+        hdt = 0.5 * dt
+        for db in self.bodies:
+            K.launch(K.k_save_rows, db.n, d["x"], d["v"], d["x0"], d["v0"], db.idx, db.n)
+            K.launch(K.k_drift_rows, db.n, d["x"], d["x0"], d["v0"], d["fixed"], db.idx, hdt, db.n)
+        self.apply_motions(sim.t + hdt)
+        self.ensure_neighbours()
+        d = self.d  # a build on the host (several ranks) uploads new arrays and rows
+        self.structure_rates(push_history=True)
+        for db in self.bodies:
+            K.launch(K.k_correct_rows, db.n, d["x"], d["v"], d["x0"], d["v0"], d["a"], d["fixed"], db.idx, dt, hdt,
+                     db.n)
+        self.apply_motions(sim.t + dt)
         sim.t += dt
         sim.step += 1
 

@@ -659,6 +659,8 @@ STEPPER_RUNS = {
     # thin plates (parsph.fsi.thin): culled lists, one-sided boundary, sub-cycled, VEM + HPDC
     "thin_plate_2d": ("thin2d", [], 2),
     "thin_plate_3d": ("thin3d", [], 2),
+    # a run without fluid: one structure evaluation per step (Simulation._advance_structures)
+    "structure_2d": ("cantilever", ["particles.dp=0.005"], 2),
 }
 MOTION_RUNS = {
     "rolling_tank_2d": ("tank", [], 10),
@@ -762,6 +764,7 @@ def main(path_out):
     with tempfile.TemporaryDirectory() as tmp:
         files = _case_files(tmp)
         files["smoke"] = (CASES / "smoke_2d.yaml", [])
+        files["cantilever"] = (CASES / "cantilever_plate_2d.yaml", [])
         checks = {"2d": kernel_checks, "3d": kernel_checks, "thin2d": thin_kernel_checks, "thin3d": thin_kernel_checks}
         for key, check in checks.items():
             t0 = time.perf_counter()

@@ -3,7 +3,7 @@ plate pushes with its weight, sub-cycled and single-rate stepping agree, restart
 import numpy as np
 import pytest
 
-from conftest import CASES, newest, run_parsph
+from conftest import CASES, newest, run_parsph, two_evaluation_steps
 from parsph.config.load import load_case
 from parsph.config.schema import Case
 from parsph.io.writer import read_state
@@ -88,28 +88,11 @@ def test_subcycling_matches_single_rate(tmp_path):
     assert np.linalg.norm(tips["true"] - tips["false"]) < 0.01 * d, tips
 
 
-def _two_evaluation_substeps(monkeypatch, sim):
-    """Make the sub-steps those before 2026-12-15 (session 18): a rate evaluation at the sub-step's
-    start kicks v* = v^k + dt_s/2 a^k before the one at the predicted state (the fluid's scheme)."""
-    from parsph.stepping import integrator
-
-    drift = integrator.drift_rows
-
-    def drift_with_start_evaluation(x, x0, v0, fixed, rows, dt):
-        s = sim.store
-        sim.structure_rates(push_history=True)
-        free = rows[s.fixed[rows] == 0]
-        s.v[free] = s.v0[free] + (0.5 * dt) * s.a[free]
-        drift(x, x0, v0, fixed, rows, dt)
-
-    monkeypatch.setattr(integrator, "drift_rows", drift_with_start_evaluation)
-
-
 def _substepped_plate(tmp_path, monkeypatch, old, *sets):
     sim = sim_of("fsi_smoke_2d.yaml", tmp_path, "structures[0].material.E=2e6", "fsi.added_mass_limit=0",
                  "fsi.interface_limit=0", *sets)
     if old:
-        _two_evaluation_substeps(monkeypatch, sim)
+        two_evaluation_steps(monkeypatch, sim)
     s = sim.store
     X0 = {int(g): s.X[i].copy() for i, g in enumerate(s.gid) if s.ptype[i] == SOLID}
     while sim.t < 0.06 - 1e-12:
