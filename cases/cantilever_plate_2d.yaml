@@ -22,6 +22,13 @@
 #   face, DHGC + RS, H/dp = 20 (full tier, 50 min here): T = 0.25620 s (+0.83 %: converges, the
 #     H/dp = 20 error is below the H/dp = 10 one), first peak -0.52 %, energy drift 1.16 %, decay
 #     0.26 %: every criterion passes.
+#   face, DHGC + RS, H/dp = 40 (--set particles.dp=0.0005, 16 040 particles, 326 058 steps; 2026-12-23,
+#     one evaluation per step, 1 rank x 2 threads, ~1 h 40 min of running here, shared): T = 0.255626 s
+#     (+0.60 %), first peak -0.54 %, energy drift 0.78 %, decay 0.15 %: every criterion passes.
+#     Convergence, H/dp = 10 / 20 / 40: T +1.46 / +0.83 / +0.60 % against the thin plate, about
+#     +1.05 / +0.41 / +0.19 % against the plane-strain continuum (0.2551-0.2552 s): order ~1.2-1.4
+#     (the clamp's, cantilever_sph_modal.py); energy drift 1.85 / 1.16 / 0.78 %, decay 0.45 / 0.26 /
+#     0.15 %, first peak -0.34 / -0.52 / -0.54 %.
 #   face, constant alpha = 5 + RS: T = 0.25619 s (+0.82 %), energy drift 2.56 % (FAILS 2 %);
 #     at H/dp = 20: T = 0.25539 s (+0.51 %), drift 1.54 %.
 #     DHGC-vs-constant still FAILS, at H/dp = 10 and 20: the discretisation is still softer
@@ -45,7 +52,7 @@
 #     error up to 0.25 in a zig-zag at the root (enhanced: 0.010; parsph-post fields RUN_original
 #     RUN_enhanced --field herr shows it side by side).
 # Tiers: CI   (this file, H/dp = 10, ~1.5 min here)
-#        full --set particles.dp=0.001 (H/dp = 20), --set particles.dp=0.0005 (H/dp = 40, long)
+#        full --set particles.dp=0.001 (H/dp = 20), --set particles.dp=0.0005 (H/dp = 40, ~1 h 40 min)
 #        variant --set structures[0].initial_velocity.vf=0.05 (large amplitude)
 #        comparison --set structures[0].hourglass.kind=constant (alpha = 5);
 #                   --set structures[0].clamp_nodes=fill (the reference codes' clamp)

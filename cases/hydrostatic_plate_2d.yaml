@@ -45,6 +45,8 @@
 #             0.31 % (passes 2 %); mean F_y over t >= 0.5 s -19 529 N/m, -0.46 % of the water's weight
 #             (passes 2 %); closest fluid 0.89 dp; fluid mass exact. The miss is the plate's own
 #             (the static SPH plate at alpha = 1: +5.09 %, above): the clamp, first order in dp.
+#             Rerun 2026-12-23: the static plate at alpha = 1 gives -7.2099e-5 m, the FSI run's mean
+#             -7.2103e-5 m within 0.006 %: the coupling adds nothing measurable to the miss.
 #        single-rate comparison: --set fsi.subcycling=false
 case:
   name: hydrostatic_plate_2d
