@@ -31,6 +31,7 @@
 #             One rate evaluation per step since 2026-12-23 (Simulation._advance_structures): the
 #             same 0.45 s gives period 0.287628 s (+3.874 %), first peak 0.0253401 m (+0.836 %),
 #             energy within 1.817 %, in 2 min 21 s here (1 thread, beside a 2-thread run).
+#             H/dp = 8 runs at 0.233 M particle-steps/s on 1 rank x 2 threads (quiet): 1 s in ~45 min.
 #        full (this file, H/dp = 4, 1 s) and --set particles.dp=0.0025 (H/dp = 8, 13 000 particles,
 #             ~10x the CI cost per period: hours here) or 0.002 (H/dp = 10, the 2D CI resolution,
 #             26 000 particles: for a cluster). Measured at H/dp = 8 over 0.45 s (2026-12-14,
