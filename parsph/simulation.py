@@ -889,7 +889,8 @@ class Simulation:
 
     def advance(self) -> None:
         """One step: predictor-corrector (stepping.integrator) of everything with one time step,
-        or, when sub-cycling, of the fluid followed by the structures' sub-steps. Measures this
+        or, when sub-cycling, of the fluid followed by the structures' sub-steps, or, without
+        fluid, the structures' one-evaluation step (_advance_structures). Measures this
         rank's compute time for the time-based balance (_maybe_rebalance)."""
         t0, w0 = time.perf_counter(), self._waited()
         cost = self._cost  # the cost this step started with (a build inside it may change it)

@@ -761,7 +761,7 @@ class DeviceStepper:
                  bool(fl.hpdc))
 
     def advance(self) -> None:
-        """One step, as Simulation.advance (or _advance_multirate when sub-cycling)."""
+        """One step, as Simulation.advance (_advance_multirate when sub-cycling, _advance_structures without fluid)."""
         sim = self.sim
         if sim.subcycle:
             return self._advance_multirate()
