@@ -40,6 +40,12 @@
 #     unstabilised plate less than ~0.95 % above the thin-plate period (here 2.10 %); the bulk
 #     plate alone rings 0.66 % slower at H/dp = 10 (free-free, plate_free_free_modal.py, 2nd order),
 #     the rest is the clamp (slower); parsph.solid.stabilisation has the arithmetic.
+#   mirror (--set structures[0].clamp_nodes=mirror, 2026-12-23: the root's particles within 4h of
+#     x = 0 move as the odd image of the free part, parsph.solid.bodies), DHGC + RS, one evaluation
+#     per step: T = 0.257061 s (+1.17 %; face +1.46 %), first peak -0.57 %, energy drift 1.48 %
+#     (face 1.85 %), decay 0.44 %: every criterion passes. About +0.75 % against the continuum
+#     (face +1.05 %): the rest is the plate's bulk (-0.66 % free-free at H/dp = 10 the other way)
+#     and the stabilisation; the modal and H/dp = 20/40 mirror runs are not done.
 #   fill (--set structures[0].clamp_nodes=fill), DHGC + RS: T = 0.2621 s (+3.15 %, FAILS 3 %);
 #     the error sits at the clamp (root rotation ~4e-3 rad, 3.5 % of the tip deflection: the fits
 #     of the particles within 2h of x = 0 straddle the root's jump in curvature).
@@ -55,7 +61,8 @@
 #        full --set particles.dp=0.001 (H/dp = 20), --set particles.dp=0.0005 (H/dp = 40, ~1 h 40 min)
 #        variant --set structures[0].initial_velocity.vf=0.05 (large amplitude)
 #        comparison --set structures[0].hourglass.kind=constant (alpha = 5);
-#                   --set structures[0].clamp_nodes=fill (the reference codes' clamp)
+#                   --set structures[0].clamp_nodes=fill (the reference codes' clamp);
+#                   --set structures[0].clamp_nodes=mirror (second-order clamp)
 case:
   name: cantilever_plate_2d
   description: clamped plate released with its first bending mode, V_f = 0.01

@@ -48,6 +48,27 @@
 #             Rerun 2026-12-23: the static plate at alpha = 1 gives -7.2099e-5 m, the FSI run's mean
 #             -7.2103e-5 m within 0.006 %: the coupling adds nothing measurable to the miss.
 #        single-rate comparison: --set fsi.subcycling=false
+# Clamp: clamp_nodes: mirror since 2026-12-23 (parsph.solid.bodies: fill's lattice, the clamped
+#   particles within 4h of x = 0 and L moved as the odd image of the free plate, variational).
+#   The static plate (hydrostatic_plate_static.py --clamp mirror) against the thin plate at alpha 0
+#   / 1: H/dp = 4 +13.06 / +12.03 %, 5 +9.27 / +8.73 %, 10 +4.72 / +4.47 % (face +16.01 / +13.24,
+#   +12.07 / +9.82, +6.33 / +5.09 %); against the continuum +9.9 / +6.2 / +1.8 % at 4 / 5 / 10,
+#   about second order (face ~1.5). The face-clamp figures above are the history.
+#   CI tier with mirror (4 across, 0.2 s, 2026-12-23): mean deflection over t >= 0.1 s -7.680e-5 m
+#   (+12.11 %; face +13.4 %), drift 2.5 % (report only at 4 across), mean F_y -19 592 N/m (-0.14 %;
+#   face -0.9 %: the corner fluid pushes on the structure's root again, as with fill), closest
+#   fluid 1.00 dp (face 0.89).
+#   5 across, 1 s (--set particles.dp=0.01 --set time.end=1.0 --set "report.criteria[0].window=[0.5]";
+#   25 200 particles, 37 862 fluid steps, ~30 min on 1 rank x 2 threads; 2026-12-23): mean deflection
+#   over 0.5..1.0 s -7.4642e-5 m, **+8.97 %: PASSES VALIDATION.md's 10 % at 5 across** (the report's
+#   tolerance is the 10-across 5 %: add --set report.criteria[0].tolerance=0.1 at 5 across); the
+#   static plate at alpha 1 -7.4596e-5 m, the FSI mean within 0.06 % of it; range -7.60e-5 ..
+#   -7.32e-5 m; 0.1-s windows from 0.1 s +8.87 / +8.67 / +9.07 / +9.30 / +8.91 / +8.66 / +9.02 /
+#   +9.29 / +8.95 % (the column's slow oscillation); drift over the last 0.1 s 0.60 % (passes);
+#   mean F_y over t >= 0.5 s -19 618 N/m, -0.008 % of the water's weight (passes 2 %); closest
+#   fluid 1.00 dp; fluid mass exact.
+#   10 across (the full tier) with mirror is not run yet (~2.1 h here): expected near the static
+#   alpha-1 value, +4.47 %, inside the 5 % bar by ~0.5 points.
 case:
   name: hydrostatic_plate_2d
   description: water column at rest on a clamped aluminium plate
@@ -77,7 +98,7 @@ structures:
     lo: [-0.1, -0.05]
     hi: [1.1, 0.0]
     material: {model: saint_venant_kirchhoff, rho0: 2700.0, E: 67.5e9, nu: 0.34}
-    clamp_nodes: face    # u = 0 on the clamp faces x = 0 and L; the parts beyond are walls for the fluid
+    clamp_nodes: mirror  # the clamped ends within 4h of x = 0 and L move as the odd images of the free plate
     clamps:
       - {lo: [-0.2, -0.1], hi: [0.0, 0.1]}
       - {lo: [1.0, -0.1], hi: [1.2, 0.1]}

@@ -88,7 +88,7 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
             x = outside(generate.clamp_walls(b, dp), case.walls.boxes)
             for t in case.walls.tanks:
                 x = x[~generate.in_tank_walls(x, t.lo, t.hi, dp, case.tank_layers(t), t.open_top, case.up_axis)]
-            if b.clamp_nodes == "fill":
+            if b.clamp_nodes != "face":  # fill and mirror: the whole clamped lattice is structure
                 # a clamp box is a selection region too (it may reach into the tank, around a plate
                 # held rigid): the base fills only its part behind the tank walls, outside every
                 # tank's interior, structure and fluid block; none without a tank or under a moving
@@ -246,6 +246,11 @@ class Simulation:
         axis = case.parallel.axis if case.parallel.axis is not None else default_axis(self.domain_lo, self.domain_hi)
         self.slabs = Slabs(self.comm.size, axis, self.domain_lo[axis], self.r_list,
                            self.domain_hi[axis] - self.domain_lo[axis])
+        for st in case.structures:  # a mirror clamp's images stay with their free particles (bodies.Bodies)
+            if st.clamp_nodes == "mirror":
+                for d, value, _ in generate.clamp_faces(st.lo, st.hi, st.clamps, self.dp):
+                    if d == axis:  # a face along another axis maps every point into its own column
+                        self.slabs.keep_together(value - 4.0 * self.h - self.dp, value + 4.0 * self.h + self.dp)
         # every rank holds the whole generated (or checkpointed) set here, so the first balance
         # needs no communication; then each keeps its slab
         self.slabs.balance(cost_histogram(self.slabs, data["xb"][:, axis], data["ptype"], case.parallel.wall_cost))
@@ -825,6 +830,7 @@ class Simulation:
     def structure_rates(self, push_history: bool = False) -> None:
         """TLSPH rates of the structures (plus the held fluid force ``afsi``)."""
         s = self.store
+        self.bodies.apply_mirrors(s)  # mirror clamps follow their images (bodies.Bodies)
         self.halo.refresh(s, ("x", "v"), SOLID)
         self.bodies.first_pass(s, push_history)
         self.halo.refresh(s, SOLID_HALO_FIELDS, SOLID)

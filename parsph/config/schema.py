@@ -216,13 +216,17 @@ class Structure:
     hi: tuple[float, ...] = param(required=True, example=(0.2, 0.02), unit="m", help="upper corner of the lattice block")
     material: Material = param(factory=Material, help="material")
     clamps: tuple[Region, ...] = param((), help="regions whose particles are held fixed (e.g. a plate root in its base)")
-    clamp_nodes: Literal["fill", "face"] = param("fill", help="fill: the lattice particles inside a clamp box are held "
+    clamp_nodes: Literal["fill", "face", "mirror"] = param("fill", help="fill: the lattice particles inside a clamp box are held "
                                                  "fixed; face: one layer of fixed nodes on the clamp face instead "
                                                  "(u = 0 where it holds; about half the clamp error of fill on a "
-                                                 "cantilever, see parsph.particles.generate.structure_points). "
-                                                 "face needs each clamp to cut the block with one face on a cell "
+                                                 "cantilever, see parsph.particles.generate.structure_points); "
+                                                 "mirror: fill's particles, those within two kernel supports of the "
+                                                 "clamp face moved as the odd mirror image of the free part "
+                                                 "(u(X_g) = -u(X_m), parsph.solid.bodies; about second order; not "
+                                                 "with clamped_to). "
+                                                 "face and mirror need each clamp to cut the block with one face on a cell "
                                                  "boundary of the lattice. With fluid in the case, the clamp base "
-                                                 "becomes the wall block '<name>_clamp' for the fluid: for fill, the "
+                                                 "becomes the wall block '<name>_clamp' for the fluid: for fill and mirror, the "
                                                  "rest of the clamp boxes (outside the block, tank walls and wall "
                                                  "boxes), for face the block's clamped part (generate.clamp_walls)")
     clamped_to: Optional[str] = param(None, example="tank", help="a moving wall group (walls.motions[k].group) that "
@@ -483,15 +487,23 @@ class Case:
             clamp_errs = [(f"structures[{k}].clamps[{c}].{p}", m)
                           for c, r in enumerate(b.clamps) for p, m in _box_errors(r.lo, r.hi, dim)]
             errs += clamp_errs
-            if b.clamp_nodes == "face" and not box and not clamp_errs:
+            if b.clamp_nodes in ("face", "mirror") and not box and not clamp_errs:
                 from parsph.particles import generate  # numpy-only module, imported where needed
 
                 if not b.clamps:
-                    errs.append((f"structures[{k}].clamp_nodes", "face needs at least one clamp"))
+                    errs.append((f"structures[{k}].clamp_nodes", f"{b.clamp_nodes} needs at least one clamp"))
                 try:
                     generate.clamp_faces(b.lo, b.hi, b.clamps, dp)
                 except generate.ClampFaceError as e:
-                    errs.append((f"structures[{k}].clamps[{e.clamp}]", e.reason))
+                    errs.append((f"structures[{k}].clamps[{e.clamp}]", e.reason.replace("clamp_nodes: face", f"clamp_nodes: {b.clamp_nodes}")))
+                else:
+                    if b.clamp_nodes == "mirror":
+                        errs += [(f"structures[{k}].clamp_nodes", m)
+                                 for m in generate.mirror_band_errors(b, dp, 4.0 * self.h)]
+            if b.clamp_nodes == "mirror":
+                if b.clamped_to is not None:
+                    errs.append((f"structures[{k}].clamp_nodes", "mirror clamps are fixed in space: not with clamped_to "
+                                 "(use fill or face for a clamp that a moving wall group carries)"))
             iv = b.initial_velocity
             if iv.kind == "uniform":
                 errs += _vec_errors(f"structures[{k}].initial_velocity.value", iv.value, dim)

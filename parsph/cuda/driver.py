@@ -214,6 +214,14 @@ class DeviceBody:
         self.xs0 = cuda.device_array((n, dim))
         self.vs0 = cuda.device_array((n, dim))
         self.speed2 = cuda.device_array(max(n, 1))
+        # mirror clamp (bodies.Bodies): images and their mirrors, compact owned rows
+        self.n_mir = len(b.mir_g)
+        if self.n_mir:
+            self.mir_g, self.mir_m = up(b.mir_g.astype(np.int64)), up(b.mir_m.astype(np.int64))
+            self.ag = cuda.device_array((self.n_mir, dim))
+        self.n_mir_fixed = len(b.mir_fixed)
+        if self.n_mir_fixed:
+            self.mir_fixed = up(b.mir_fixed.astype(np.int64))
 
     def arrays(self):
         return [a for a in vars(self).values() if hasattr(a, "copy_to_host")]
@@ -643,17 +651,24 @@ class DeviceStepper:
 
     def structure_rates(self, push_history: bool = False) -> None:
         """Simulation.structure_rates: x, v of the ghosts, pass 1 of every body, the ghosts' pass-1
-        fields, pass 2 (the refreshes are no-ops on one rank)."""
+        fields, pass 2 (the refreshes are no-ops on one rank); mirror clamps as bodies.Bodies."""
+        d = self.d
+        for db in self.bodies:
+            if db.n_mir:
+                K.launch(K.k_mirror, db.n_mir, db.mir_g, db.mir_m, db.idx, db.X, d["x"], d["v"], db.n_mir)
         self._refresh(("x", "v"), SOLID)
         self._first_pass(push_history)
         if self.halo is not None:
             self.halo.refresh_bodies()
-        d = self.d
         for db in self.bodies:
             b, m = db.b, db.n
             K.launch(K.k_second, m, db.xc, db.vc, db.X, db.start, db.nbr, db.ga, db.gj, db.wh, db.fr, db.P, db.F,
                      db.alpha, db.B, db.rho, b.rho0, b.E, b.c_p, b.hg_kind != "none", bool(b.riemann), db.fixed,
                      db.acc, m)
+            if db.n_mir:
+                K.launch(K.k_neighbour_stress, db.n_mir, db.mir_g, db.start, db.nbr, db.gj, db.P, b.rho0, db.ag,
+                         db.n_mir)
+                K.launch(K.k_mirror_transfer, 1, db.mir_m, db.ag, db.acc, db.n_mir)
             K.launch(K.k_solid_acceleration, m, db.acc, self.gvec, d["afsi"], db.idx, db.fixed, d["a"], m)
         if push_history and self.sim.bodies:
             self.dhgc_k += 1
@@ -668,6 +683,8 @@ class DeviceStepper:
             K.launch(K.k_gather_vec, db.nc, d["v"], db.idx, db.vc, db.nc)
             K.launch(K.k_first, m, db.xc, db.X, db.start, db.nbr, db.gi, db.we, db.den, db.lam, db.mu, b.model,
                      db.rho0a, db.F, db.S, db.P, db.herr, db.B, db.rho, m)
+            if db.n_mir_fixed:  # a mirror clamp carries no stress (bodies.Bodies.first_pass)
+                K.launch(K.k_zero_mat_rows, db.n_mir_fixed, db.P, db.mir_fixed, db.n_mir_fixed)
             if b.hg_kind == "constant":
                 K.launch(K.k_fill, m, db.alpha, float(b.hg_alpha), m)
             elif b.hg_kind == "dynamic":

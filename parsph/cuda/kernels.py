@@ -164,6 +164,7 @@ structure_force_one = coupling.build(DEVICE_JIT, f, pair_suction, boundary_pair,
 stress_one, energy_one = materials.build(DEVICE_JIT)
 hourglass_one, dhgc_one, rs_prepare_one, rs_one = stabilisation.build(DEVICE_JIT, w, f)
 first_one, second_one = pairs.build(DEVICE_JIT, stress_one, rs_prepare_one)
+mirror_one, neighbour_stress_one = pairs.build_mirror(DEVICE_JIT)
 cell_key = DEVICE_JIT(cells.neighbour_cell.py_func)  # the CPU's cell-offset order (sph.cells)
 is_thin, plate_one, thin_cell_key, thin_candidates, cull_row = thin.build(DEVICE_JIT, cell_key)
 
@@ -396,6 +397,43 @@ def k_second(x, v, X, start, nbr, ga, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey,
     i = cuda.grid(1)
     if i < n:
         second_one(i, x, v, X, start, nbr, ga, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc)
+
+
+@KERNEL_JIT
+def k_mirror(mg, mm, idx, X, x, v, n):
+    """as solid.pairs.mirror_rows: the mirror clamp's images follow their free particles"""
+    r = cuda.grid(1)
+    if r < n:
+        mirror_one(r, mg, mm, idx, X, x, v)
+
+
+@KERNEL_JIT
+def k_zero_mat_rows(P, rows, n):
+    """P[rows[r]] = 0 (bodies.Bodies.first_pass: a mirror clamp carries no stress)"""
+    r = cuda.grid(1)
+    if r < n:
+        i = rows[r]
+        for a in range(P.shape[1]):
+            for b in range(P.shape[2]):
+                P[i, a, b] = 0.0
+
+
+@KERNEL_JIT
+def k_neighbour_stress(mg, start, nbr, gj, P, rho0, acc, n):
+    """as solid.pairs.neighbour_stress_rows"""
+    r = cuda.grid(1)
+    if r < n:
+        neighbour_stress_one(r, mg, start, nbr, gj, P, rho0, acc)
+
+
+@KERNEL_JIT
+def k_mirror_transfer(mm, ag, acc, n):
+    """as solid.pairs.mirror_transfer: one thread, the rows in order (a mirror may receive from two
+    images on a short plate: no race, the CPU's order)"""
+    if cuda.grid(1) == 0:
+        for r in range(n):
+            for d in range(acc.shape[1]):
+                acc[mm[r], d] -= ag[r, d]
 
 
 @KERNEL_JIT

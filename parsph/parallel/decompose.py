@@ -30,6 +30,29 @@ class Slabs:
         self.ncol = max(SUB, int(np.ceil(extent / self.cs)))
         self.cuts = np.zeros(nranks + 1, dtype=np.int64)  # in cell columns
         self.cuts[-1] = self.ncol
+        self.keep = []  # (first, last) column ranges no cut may split (keep_together)
+
+    def keep_together(self, lo: float, hi: float) -> None:
+        """Never cut inside [lo, hi] along the axis (a mirror clamp's images and their free
+        particles, parsph.solid.bodies): a cut there moves to the nearer end of the range."""
+        c0 = int(np.floor((lo - self.origin) / self.cs))
+        c1 = int(np.floor((hi - self.origin) / self.cs))
+        self.keep.append((c0, c1))
+
+    def _outside_kept(self, cuts: np.ndarray) -> np.ndarray:
+        """The cuts moved out of the kept ranges (cut k splits columns < k from >= k), where the
+        slabs stay ordered and >= SUB columns wide; others are left (the run then stops with a message)."""
+        p = self.nranks
+        for r in range(1, p):
+            for c0, c1 in self.keep:
+                k = int(cuts[r])
+                if not (c0 < k <= c1):
+                    continue
+                for cand in sorted((c0, c1 + 1), key=lambda c: abs(c - k)):
+                    if cuts[r - 1] + SUB <= cand <= cuts[r + 1] - SUB:
+                        cuts[r] = cand
+                        break
+        return cuts
 
     @property
     def bounds(self) -> np.ndarray:
@@ -71,7 +94,7 @@ class Slabs:
         if step < 1.0:  # old + step (new - old), rounded away from old; still ordered, still >= SUB wide
             d = cuts - self.cuts
             cuts = self.cuts + np.sign(d) * np.ceil(np.abs(d) * step).astype(np.int64)
-        self.cuts = cuts
+        self.cuts = self._outside_kept(cuts) if self.keep else cuts
 
 
 def particle_cost(ptype: np.ndarray, wall_cost: float) -> np.ndarray:

@@ -130,6 +130,43 @@ def structure_points(spec, dp: float) -> np.ndarray:
     return np.concatenate([x[keep]] + nodes)
 
 
+def mirror_images(spec, X, dp: float) -> tuple[np.ndarray, np.ndarray]:
+    """(images, depth) of the clamped points X (n, dim) of a ``clamp_nodes: mirror`` block: each
+    point reflected across the face of the first clamp box that holds it (clamp_faces), and its
+    distance from that face. Points in no clamp box get image = the point and depth = inf.
+
+    The mirror clamp (bodies.Bodies, 2026-12-23) gives a clamped particle the odd image of the
+    free displacement, u(X_g) = -u(X_m): u = 0 holds on the face with a continuous gradient, so
+    the kernel fits next to the clamp see a smooth field instead of a zero root. The lattice is
+    fill's (cell centres): a face on a cell boundary maps centres onto centres."""
+    X = np.asarray(X, float)
+    img = X.copy()
+    depth = np.full(len(X), np.inf)
+    todo = np.ones(len(X), bool)
+    for r, (d, value, side) in zip(spec.clamps, clamp_faces(spec.lo, spec.hi, spec.clamps, dp)):
+        sel = todo & in_box(X, r)
+        img[sel, d] = 2.0 * value - X[sel, d]
+        depth[sel] = np.abs(X[sel, d] - value)
+        todo &= ~sel
+    return img, depth
+
+
+def mirror_band_errors(spec, dp: float, band: float) -> list[str]:
+    """Why a ``clamp_nodes: mirror`` block cannot hold its mirror images: every clamped particle
+    within ``band`` (two kernel supports, 4h) of its clamp face needs its image in the block's free
+    part. Empty when it can."""
+    x = lattice(spec.lo, spec.hi, dp)
+    fix = clamped(x, spec.clamps)
+    img, depth = mirror_images(spec, x[fix], dp)
+    need = depth < band
+    ok = in_block(img, spec.lo, spec.hi) & ~clamped(img, spec.clamps)
+    if np.all(ok[need]):
+        return []
+    return [f"clamp_nodes: mirror reflects the clamped particles within two kernel supports ({band:g} m) "
+            f"of the clamp face into the free part, but {int((need & ~ok).sum())} of their images fall outside "
+            f"it: the free part must reach at least {band:g} m beyond each clamp face (or use clamp_nodes: face)"]
+
+
 def clamp_wall_name(spec) -> str:
     """Name of the wall block that stands for a structure's clamp base (clamp_walls); a carried
     clamp (clamped_to) carries it too."""

@@ -18,6 +18,27 @@ equations; pairs.py evaluates them in two fused loops):
                   current density rhos; then the ghosts receive F, P, alpha, rsB, rhos
   pass 2 (owned): a = PK1 term + hourglass control + RS + g; clamped particles get a = 0.
 
+Mirror clamps (clamp_nodes: mirror, 2026-12-23). The clamped particles g whose reflection X_m
+across the clamp face is a free particle of the body follow it as its odd image,
+    x_g = X_g − (x_m − X_m),   v_g = −v_m            (u = 0 on the face, ∇u continuous across it)
+(``apply_mirrors``, pairs.mirror_rows, before every evaluation). They are a numerical boundary, not material: the
+discrete energy is that of the free particles, U = Σ_{i free} V0_i psi(F_i), whose F_i near the
+face see the images. Its forces −∂U/∂x follow from the chain rule with ∂x_g/∂x_m = −I:
+    P_g = 0 in pass 2 for every clamped particle (none carries strain energy of its own), and
+    m_m a_m −= m_g a_g,  a_g = −(1/rho0) Σ_j P_j ĝ_jg V0_j   (pairs.neighbour_stress_rows)
+so the stiffness stays symmetric (variational) and KE + U of the free particles is conserved by
+the elastic terms. Their F, alpha, rsB enter their free neighbours' hourglass and RS terms like any
+neighbour's; their own hourglass, RS, gravity and fluid forces act on the rigid base and are
+dropped, as for any clamped particle. energies() leaves all clamped particles out. Only the clamped particles
+within 4h of the face are images (those within 2h are free particles' neighbours, and their F
+needs their own neighbours'); deeper ones stay at rest, as fill's: they reach no free particle's
+rates, and mirroring them would make the state depend on the rank count (their images may live on
+another rank). Config validation makes sure every particle of the band has its image. Measured, the static case-4 plate linearised (cases/reference/
+hydrostatic_plate_static.py): the error against the plane-strain continuum at 4 / 6 / 8 / 10
+particles across is 9.9 / 4.4 / 2.7 / 1.8 % (about second order) against the face clamp's
+12.8 / 6.8 / 4.5 / 3.4 % and fill's 22.9 % at 4. A mirror pair must be owned by one rank (the
+slabs cut along one axis: a cut within 4h of a clamp face stops the run with a message).
+
 RS signal speed: VALIDATION.md writes c0 without saying which wave speed. We use the p-wave
 speed c_p: the Riemann problem for the normal stress across a bond in a plane-strain solid
 travels at the longitudinal speed c_p (acoustic impedance rho c_p), the speed that also sets the
@@ -32,6 +53,7 @@ import math
 
 import numpy as np
 
+from parsph.particles import generate
 from parsph.particles.fields import SOLID
 from parsph.solid import materials, pairs, stabilisation, tlsph
 
@@ -56,6 +78,10 @@ class Body:
         self.pairs = None  # pairs.PairTable of the compact arrays
         self.pass1 = None  # the compact arrays of the last first_pass (second_pass reads them)
         self.rho0a = None
+        self.mirror = getattr(spec, "clamp_nodes", "fill") == "mirror"
+        self.mir_g = np.zeros(0, np.int64)  # compact owned rows of mirror-clamped particles
+        self.mir_m = np.zeros(0, np.int64)  # compact owned rows of their images (free particles)
+        self.mir_fixed = np.zeros(0, np.int64)  # compact owned rows of all its clamped particles
 
     def describe(self) -> str:
         hg = {"none": "no hourglass control", "constant": f"hourglass alpha = {self.hg_alpha:g}",
@@ -98,6 +124,7 @@ class Bodies:
         pt, body = store.ptype, store.body
         n_own = store.n_owned
         missing = 0
+        lost = 0
         fb = 0
         gid = store.gid
         changed = []
@@ -131,6 +158,8 @@ class Bodies:
             if nb:
                 store.Gref[own, :, :nb] = b.ref.G[: b.n_own]
             fb += b.ref.n_fallback
+            if b.mirror:
+                lost += self._map_mirrors(b, store)
         # the pair table needs each neighbour's own correction data (use2, L, G): ghosts get their owner's
         halo.refresh(store, ("use2", "Lref", "Gref"), SOLID)
         for b in self.list:
@@ -146,7 +175,42 @@ class Bodies:
             raise RuntimeError("a structure particle lost reference neighbours: the body deformed or moved "
                                "beyond the ghost layer (one neighbour-list radius) of its slab; use fewer ranks "
                                "or a larger particles.skin")
+        if comm.any(lost > 0):
+            from parsph.config.load import ConfigError
+
+            raise ConfigError(["structures[k].clamp_nodes: a mirror clamp's particle and its image are on different "
+                               "ranks: a slab boundary lies within two kernel supports of a clamp face (the slabs "
+                               "keep clear of it where they can, parallel.decompose.Slabs.keep_together); use fewer "
+                               "ranks, parallel.axis along another direction, or clamp_nodes: face"])
         self.n_fallback = comm.allreduce_sum(fb)
+
+    def _map_mirrors(self, b, store) -> int:
+        """b.mir_g, b.mir_m: the owned clamped particles within 4h of the face and their owned
+        images (compact rows, matched by reference position on the half-lattice). Returns how
+        many of the band have their image on another rank."""
+        own = b.idx[: b.n_own]
+        X = store.X[own]
+        fixed = store.fixed[own] != 0
+        g = np.flatnonzero(fixed)
+        free = np.flatnonzero(~fixed)
+        img, depth = generate.mirror_images(b.spec, X[g], self.dp)
+        half = 0.5 * self.dp
+        where = {tuple(k): r for k, r in zip(np.rint(X[free] / half).astype(np.int64), free)}
+        m = np.array([where.get(tuple(k), -1) for k in np.rint(img / half).astype(np.int64)], np.int64)
+        exists = generate.in_block(img, b.spec.lo, b.spec.hi) & ~generate.clamped(img, b.spec.clamps)
+        band = depth < 4.0 * self.h
+        lost = int(np.sum((m < 0) & exists & band))
+        use = band & (m >= 0)
+        b.mir_g, b.mir_m = g[use], m[use]
+        b.mir_fixed = g  # every clamped particle: none carries stress or energy
+        return lost
+
+    def apply_mirrors(self, store) -> None:
+        """x_g = X_g − (x_m − X_m), v_g = −v_m for every owned mirror-clamped particle (module docstring)."""
+        for b in self.list:
+            if not b.mir_g.size:
+                continue
+            pairs.mirror_rows(b.mir_g, b.mir_m, b.idx, b.ref.X, store.x, store.v)
 
     def first_pass(self, store, push_history: bool) -> None:
         """F, P, hourglass error and alpha, RS prefactor and density of the owned particles (pairs.first_all)."""
@@ -165,6 +229,8 @@ class Bodies:
             rho = np.empty(n)
             pairs.first_all(x, ref.X, ref.start, ref.nbr, t.gi, t.we, t.den, b.lama, b.mua, b.model, b.rho0a,
                             F, S, P, err, B, rho)
+            if b.mir_fixed.size:
+                P[b.mir_fixed] = 0.0  # the clamp carries no strain energy (module docstring)
             store.F[own] = F
             store.pk1[own] = P
             store.herr[own] = err
@@ -205,6 +271,10 @@ class Bodies:
             pairs.second_all(g("x"), np.ascontiguousarray(store.v[b.idx]), ref.X, ref.start, ref.nbr, t.ga, t.gj, t.wh, t.fr, g("pk1"), g("F"),
                              g("alpha"), g("rsB"), g("rhos"), b.rho0, b.E, b.c_p, b.hg_kind != "none", b.riemann,
                              fixed, a)
+            if b.mir_g.size:  # the chain rule of the mirror images: m_m a_m −= m_g a_g (equal masses)
+                ag = np.empty((b.mir_g.size, self.dim))
+                pairs.neighbour_stress_rows(b.mir_g, ref.start, ref.nbr, t.gj, g("pk1"), b.rho0, ag)
+                pairs.mirror_transfer(b.mir_m, ag, a)
             a += self.gvec
             a += store.afsi[own]  # the fluid's force (zero without fluid)
             a[fixed[: b.n_own]] = 0.0
@@ -225,6 +295,8 @@ class Bodies:
                "herr_max": 0.0, "herr_sum": 0.0, "n": 0}
         for b in self.list:
             own = b.idx[: b.n_own]
+            if b.mir_fixed.size:  # a mirror clamp is not material (module docstring)
+                own = np.delete(own, b.mir_fixed)
             if not len(own):
                 continue
             m, v, x = store.m[own], store.v[own], store.x[own]

@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from parsph.backend import CPU_JIT, PARALLEL_JIT
+from parsph.backend import CPU_JIT, PARALLEL_JIT, SERIAL_JIT
 from parsph.solid import materials, stabilisation, tlsph
 from parsph.sph import smoothing
 
@@ -392,3 +392,64 @@ def second_all(x, v, X, start, nbr, ga, gj, wh, fr, P, F, alpha, B, rho, rho0, E
     else:
         for i in numba.prange(start.shape[0] - 1):
             _second_one2(i, x, v, X, start, nbr, ga, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, fixed, acc)
+
+
+
+def build_mirror(jit):
+    """The per-row bodies of the mirror clamp (bodies.Bodies), compiled with ``jit`` (CPU: CPU_JIT;
+    the CUDA backend: its device jit), over a body's compact rows:
+
+      mirror_one(r, ...):  x[idx[g]] = X[g] − (x[idx[m]] − X[m]),  v[idx[g]] = −v[idx[m]]
+                           for g = mg[r], m = mm[r] (store rows idx, compact reference X)
+      neighbour_stress_one(r, ...):  acc[r] = −(1/rho0) Σ_k P_j gj[k] over the pairs k = (i, j)
+                           of row i = mg[r]: pass 2's PK1 term of a particle whose own stress is
+                           zero (P_i = 0 takes P_i ga_i out), the force −∂U/∂x_g its mirror gets."""
+
+    @jit
+    def mirror_one(r, mg, mm, idx, X, x, v):
+        g = mg[r]
+        m = mm[r]
+        ig = idx[g]
+        im = idx[m]
+        for d in range(x.shape[1]):
+            x[ig, d] = X[g, d] - (x[im, d] - X[m, d])
+            v[ig, d] = -v[im, d]
+
+    @jit
+    def neighbour_stress_one(r, mg, start, nbr, gj, P, rho0, acc):
+        i = mg[r]
+        dim = acc.shape[1]
+        for a in range(dim):
+            s = 0.0
+            for k in range(start[i], start[i + 1]):
+                j = nbr[k]
+                for b in range(dim):
+                    s += P[j, a, b] * gj[k, b]
+            acc[r, a] = -s / rho0
+
+    return mirror_one, neighbour_stress_one
+
+
+_mirror_one, _neighbour_stress_one = build_mirror(CPU_JIT)
+
+
+@SERIAL_JIT
+def mirror_rows(mg, mm, idx, X, x, v):
+    """Every mirror row (build_mirror); few rows: serial."""
+    for r in range(mg.shape[0]):
+        _mirror_one(r, mg, mm, idx, X, x, v)
+
+
+@SERIAL_JIT
+def neighbour_stress_rows(mg, start, nbr, gj, P, rho0, acc):
+    """acc[r] for every mirror row (build_mirror); few rows: serial."""
+    for r in range(mg.shape[0]):
+        _neighbour_stress_one(r, mg, start, nbr, gj, P, rho0, acc)
+
+
+@SERIAL_JIT
+def mirror_transfer(mm, ag, acc):
+    """acc[mm[r]] −= ag[r] in row order (one image per row of mm; the same order on every backend)."""
+    for r in range(mm.shape[0]):
+        for d in range(acc.shape[1]):
+            acc[mm[r], d] -= ag[r, d]

@@ -182,10 +182,13 @@ def run_case(case, args, out, ranks):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env())
 
 
-def test_structure_two_ranks_bitwise(tmp_path):
-    """The cantilever plate cut by the slab boundary (slabs along x, the plate's axis)."""
+@pytest.mark.parametrize("clamp", ["face", "mirror"])
+def test_structure_two_ranks_bitwise(tmp_path, clamp):
+    """The cantilever plate cut by the slab boundary (slabs along x, the plate's axis). With the
+    mirror clamp (images and their force transfer on rank 0, the cut beyond the 4h band) too."""
     case = CASES / "cantilever_plate_2d.yaml"
-    args = ["--set", "particles.dp=0.005", "--set", "time.end=0.05", "--set", "parallel.axis=0", *COUNT]
+    args = ["--set", "particles.dp=0.005", "--set", "time.end=0.05", "--set", "parallel.axis=0", *COUNT,
+            "--set", f"structures[0].clamp_nodes={clamp}"]
 
     def run(out, ranks):
         return run_case(case, args, out, ranks)
@@ -199,10 +202,32 @@ def test_structure_two_ranks_bitwise(tmp_path):
     # a plate particle crosses the cut at a list build between predictor and corrector (step 1039,
     # face clamp): the corrector must then update the new owned rows (it used the step start's
     # count, which left the arriving particle at its predicted state: 6e-6 m off, 2026-12-14)
-    assert int(m.group(4)) >= 1, r2.stdout
+    assert clamp != "face" or int(m.group(4)) >= 1, r2.stdout
     _, ca, sa = read_state(str(newest(tmp_path / "one")))
     _, cb, sb = read_state(str(newest(tmp_path / "two")))
     assert ca["step"] == cb["step"] >= 200
+    for f in STATE_FIELDS:
+        if f in sa["solid"]:
+            assert np.array_equal(sa["solid"][f], sb["solid"][f]), f
+
+
+def test_mirror_clamp_keeps_the_cut_out_of_its_band(tmp_path):
+    """A cantilever with a root as long as its free part: the count-balanced cut would fall at the
+    clamp face, between the mirror images and their free particles. The slabs keep it out of the
+    band face +- (4h + dp) (Slabs.keep_together), and the run equals the 1-rank run bit for bit."""
+    case = CASES / "cantilever_plate_2d.yaml"
+    args = ["--set", "particles.dp=0.005", "--set", "time.end=0.01", "--set", "parallel.axis=0", *COUNT,
+            "--set", "structures[0].clamp_nodes=mirror", "--set", "structures[0].lo=[-0.2,-0.01]",
+            "--set", "structures[0].clamps=[{lo: [-0.21, -0.02], hi: [0.0, 0.02]}]", "--set", "domain.lo=[-0.3,-0.15]"]
+    r1 = run_case(case, args, tmp_path / "one", 1)
+    assert r1.returncode == 0, r1.stderr
+    r2 = run_case(case, args, tmp_path / "two", 2)
+    assert r2.returncode == 0, r2.stdout[-2000:] + r2.stderr[-3000:]
+    m = re.search(r"cuts \[([-0-9.e]+)\]", r2.stdout)
+    assert m and abs(float(m.group(1))) >= 0.045 - 1e-9, r2.stdout
+    _, ca, sa = read_state(str(newest(tmp_path / "one")))
+    _, cb, sb = read_state(str(newest(tmp_path / "two")))
+    assert ca["step"] == cb["step"]
     for f in STATE_FIELDS:
         if f in sa["solid"]:
             assert np.array_equal(sa["solid"][f], sb["solid"][f]), f

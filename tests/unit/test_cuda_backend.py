@@ -661,6 +661,8 @@ STEPPER_RUNS = {
     "thin_plate_3d": ("thin3d", [], 2),
     # a run without fluid: one structure evaluation per step (Simulation._advance_structures)
     "structure_2d": ("cantilever", ["particles.dp=0.005"], 2),
+    # mirror clamps (bodies.Bodies): images, their zero stress and the force they pass back
+    "structure_2d_mirror": ("cantilever", ["particles.dp=0.005", "structures[0].clamp_nodes=mirror"], 2),
 }
 MOTION_RUNS = {
     "rolling_tank_2d": ("tank", [], 10),

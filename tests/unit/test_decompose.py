@@ -125,3 +125,22 @@ def test_time_balance_on_four_ranks_narrows_only_the_slow_one():
     busy = np.array([(hist * slow(owner))[owner == r].sum() for r in range(4)])
     assert width[2] < min(width[[0, 1, 3]]) and busy.max() / busy.mean() < 1.05, (width, busy)
     assert abs(width[2] - 400 / 7) <= 4  # equal time: 2 w2 = w, 3 w + w2 = 400
+
+
+def test_cuts_keep_out_of_kept_ranges():
+    """A mirror clamp's band (Slabs.keep_together) is never split: the balanced cut of a uniform
+    histogram at 0.5 moves to the nearer end of [0.45, 0.6], and to the other end when the nearer
+    one would leave a slab narrower than SUB columns."""
+    s = Slabs(2, 0, 0.0, 0.1, 1.0)  # 80 columns of 0.0125
+    hist = np.ones(s.ncol)
+    s.balance(hist)
+    assert s.cuts[1] == 40
+    s.keep_together(0.45, 0.6)  # columns 36..48
+    s.balance(hist)
+    assert s.cuts[1] == 36  # 0.45: nearer than 49
+    owner = s.owner(np.array([0.4501, 0.5, 0.5999]))
+    assert len(set(owner)) == 1
+    t = Slabs(2, 0, 0.0, 0.1, 1.0)
+    t.keep_together(0.0, 0.55)  # columns 0..44: the low end would leave rank 0 no columns
+    t.balance(hist)
+    assert t.cuts[1] == 45
