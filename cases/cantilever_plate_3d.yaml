@@ -38,7 +38,12 @@
 #             1 thread, 29 351 steps, 1 h 40 min on a shared core): period 0.27944 s, +0.92 %
 #             (PASSES 3 %; H/dp = 4: +3.87 %, so about second order between them), first peak
 #             0.024896 m, -0.93 % (passes), KE + strain energy within 1.28 % (passes); the decay
-#             over 3 periods needs the 1 s run (not run at H/dp = 8).
+#             over 3 periods needs the 1 s run: run 2026-12-23 (--threads 2 --set particles.dp=0.0025,
+#             one evaluation per step, 65 217 steps, stopped once and continued with --restart auto,
+#             ~1 h 35 min of running beside other work): period 0.279431 s (+0.914 %), first peak
+#             0.0248955 m (-0.933 %), KE + strain energy within 1.836 % (2 % bar: the 0.45-s value was
+#             1.28 %; the drift grows through the run), decay over 3 periods 0.461 %: every
+#             criterion passes at H/dp = 8 over 1 s.
 case:
   name: cantilever_plate_3d
   description: clamped plate of width 2H released with its first bending mode, V_f = 0.01
