@@ -44,8 +44,12 @@
 #     x = 0 move as the odd image of the free part, parsph.solid.bodies), DHGC + RS, one evaluation
 #     per step: T = 0.257061 s (+1.17 %; face +1.46 %), first peak -0.57 %, energy drift 1.48 %
 #     (face 1.85 %), decay 0.44 %: every criterion passes. About +0.75 % against the continuum
-#     (face +1.05 %): the rest is the plate's bulk (-0.66 % free-free at H/dp = 10 the other way)
-#     and the stabilisation; the modal and H/dp = 20/40 mirror runs are not done.
+#     (face +1.05 %). Modal (cantilever_sph_modal.py --clamp mirror): +0.93 % vs the continuum at
+#     alpha 0 (face +1.68 %), +0.76 % at alpha 1 = the time-domain value; at H/dp = 5 +2.82 %
+#     (face +4.20 %) with one spurious mode below the bending one (a mid-row zig-zag at the clamp
+#     that the odd images do not pin; see that script). DHGC-vs-alpha-5 is unchanged in kind: the
+#     unstabilised mirror plate is still +1.35 % above the thin plate (DHGC could win only below
+#     ~0.95 %). H/dp = 20 / 40 mirror runs are not done.
 #   fill (--set structures[0].clamp_nodes=fill), DHGC + RS: T = 0.2621 s (+3.15 %, FAILS 3 %);
 #     the error sits at the clamp (root rotation ~4e-3 rad, 3.5 % of the tip deflection: the fits
 #     of the particles within 2h of x = 0 straddle the root's jump in curvature).

@@ -21,6 +21,16 @@ T = 0.2541 s. Measured (2026-12-14, this script): F2nd H/dp = 5, 10, 20: T_1 = 0
 20 the lowest eigenvalue, T = 0.26902 s, is a spurious mode with no overlap with the bending shape);
 F1st 0.61291, 0.28564 s. Cost: H/dp = 10 about 20 s, H/dp = 20 five minutes and ~3 GB (dense
 eigenvectors of 8000 degrees of freedom).
+Mirror clamp (--clamp mirror, 2026-12-23; the rates are the solver's since then): H/dp = 5 T_1 =
+0.26233 s (+2.82 % vs the continuum; face +4.20 %, fill +7.70 %), H/dp = 10 0.25752 s (+0.93 %; face
++1.68 %); with constant alpha = 1 (DHGC at rest) at H/dp = 10: mirror 0.25708 s (+0.76 %), face
+0.25784 s (+1.06 %), the time-domain periods of the case's CI tier (0.257061 / 0.25782 s). At H/dp =
+5 (an odd layer count) the mirror plate's lowest mode, T = 0.30213 s below the bending one, is
+spurious: a zig-zag of u_y along the middle row, largest at the clamp and fading to the tip. The odd
+image continues a zig-zag across the face unchanged (u(-x) = -u(x) of an alternating row is the
+same alternation), so the clamp no longer pins this zero-energy mode of the nodal integration as
+fill's zeros and face's nodes do; hourglass control acts on it. None below the bending mode at
+H/dp = 10.
 """
 from __future__ import annotations
 
@@ -28,6 +38,7 @@ import argparse
 import math
 import os
 import sys
+import tempfile
 import time
 from types import SimpleNamespace
 
@@ -36,7 +47,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", ".."))
 
 from parsph.particles import generate  # noqa: E402
-from parsph.solid import linearise, materials, stabilisation, tlsph  # noqa: E402
+from parsph.solid import linearise  # noqa: E402
 
 L, H, ROOT = 0.2, 0.02, 0.06
 E, NU, RHO = 2.0e6, 0.3975, 1000.0
@@ -66,19 +77,25 @@ def bending_shape(dp: float, clamp: str = "fill") -> np.ndarray:
 
 
 def stiffness(dp: float, scheme: str, alpha: float, clamp: str = "fill") -> np.ndarray:
-    X, fixed = plate(dp, clamp)
-    ref = tlsph.setup_reference(X, dp * dp, 2 * dp, dp, scheme=scheme)
-    lam, mu = materials.lame(E, NU)
-    n = len(X)
+    """K of the free degrees of freedom: the solver's structure rates (cases/cantilever_plate_2d.yaml
+    at this dp and clamp, RS off, hourglass none or constant alpha; Simulation.structure_rates through
+    parsph.solid.linearise.simulation_rates) linearised by central differences. Since 2026-12-23
+    (for the mirror clamp, whose images the solver moves); the same numbers as the direct tlsph
+    evaluation it replaced (H/dp = 5: fill and face unchanged to the printed digits)."""
+    from parsph.config import load_case
+    from parsph.config.schema import Case
+    from parsph.simulation import Simulation
 
-    def acc(x):
-        a, F, _ = tlsph.elastic_acceleration(x, ref, lam, mu, RHO, "svk", fixed)
-        if alpha > 0:
-            a = a + stabilisation.hourglass_acceleration(x, F, ref, np.full(n, alpha), np.full(n, E),
-                                                         np.full(n, RHO), fixed)
-        return a[~fixed]
-
-    return linearise.stiffness(acc, X, np.flatnonzero(~fixed), 1e-7 * dp)
+    hg = ["structures[0].hourglass.kind=none"] if alpha == 0 else [
+        "structures[0].hourglass.kind=constant", f"structures[0].hourglass.alpha={alpha!r}"]
+    case = load_case(os.path.join(os.path.dirname(__file__), "..", "cantilever_plate_2d.yaml"), Case,
+                     [f"particles.dp={dp!r}", f"structures[0].clamp_nodes={clamp}", f"structures[0].gradient={scheme}",
+                      "structures[0].riemann=false", *hg])
+    with tempfile.TemporaryDirectory() as folder:
+        sim = Simulation(case, os.path.join(folder, "run"))
+        rows, acc = linearise.simulation_rates(sim)
+        X = sim.store.X[rows].copy()
+        return linearise.stiffness(acc, X, np.arange(len(rows)), 1e-7 * dp)
 
 
 def bending_mode(vec, shape):
@@ -94,8 +111,9 @@ def main():
     ap.add_argument("--hdp", type=int, nargs="+", default=[5, 10], help="particles across the thickness H/dp")
     ap.add_argument("--scheme", nargs="+", default=["f2nd"], choices=["f1st", "f2nd"])
     ap.add_argument("--alpha", type=float, nargs="+", default=[0.0], help="constant hourglass coefficient(s)")
-    ap.add_argument("--clamp", nargs="+", default=["fill"], choices=["fill", "face"],
-                    help="clamp_nodes of the case's structure (fill: the root held fixed; face: nodes on x = 0)")
+    ap.add_argument("--clamp", nargs="+", default=["fill"], choices=["fill", "face", "mirror"],
+                    help="clamp_nodes of the case's structure (fill: the root held fixed; face: nodes on x = 0; "
+                         "mirror: the root within 4h as the odd image of the free plate)")
     a = ap.parse_args()
     for hdp in a.hdp:
         dp = H / hdp

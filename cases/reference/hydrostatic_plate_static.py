@@ -111,22 +111,13 @@ def sph_static(hdp: int, clamp: str = "fill", alpha: float = 0.0) -> tuple[float
     18 columns apart (and in one row and component) are therefore perturbed together and each
     response is given to the nearest perturbed particle or image. Equal to the one-column-at-a-time
     K (the case-4 numbers below did not change), 13x fewer evaluations at 10 across."""
-    from parsph.particles.fields import SOLID
+    from parsph.solid import linearise
 
     dp = T / hdp
     with tempfile.TemporaryDirectory() as folder:
         sim = plate_simulation(hdp, clamp, alpha, folder)
-        s = sim.store
-        rows = np.flatnonzero(s.ptype[: s.n_owned] == SOLID)
-        rows = rows[np.argsort(s.gid[rows])]
-        free = rows[s.fixed[rows] == 0]
-        Xf = s.X[free].copy()
-
-        def acc(xf):
-            s.x[free] = xf
-            sim.structure_rates()
-            return s.a[free].copy()
-
+        free, acc = linearise.simulation_rates(sim)
+        Xf = sim.store.X[free].copy()
         nf = len(free)
         col = np.rint((Xf[:, 0] + 0.1) / dp - 0.5).astype(int)
         row = np.rint((Xf[:, 1] + T) / dp - 0.5).astype(int)

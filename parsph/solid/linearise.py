@@ -25,3 +25,24 @@ def stiffness(acc, X: np.ndarray, rows: np.ndarray, eps: float) -> np.ndarray:
             y[i, c] -= 2 * eps
             K[:, dim * k + c] = -((ap - acc(y)) / (2 * eps)).ravel()
     return K
+
+
+def simulation_rates(sim):
+    """(rows, acc) for the structures of a Simulation: ``rows`` its free structure rows in global-id
+    order, ``acc(x)`` the solver's own structure accelerations of those rows at their positions x
+    (len(rows), dim) (Simulation.structure_rates: clamps, mirror images and every term the case
+    switches on). For the reference scripts' linearisations; fluid and gravity are whatever the
+    case has (the scripts use structure-only cases without gravity)."""
+    from parsph.particles.fields import SOLID
+
+    s = sim.store
+    rows = np.flatnonzero(s.ptype[: s.n_owned] == SOLID)
+    rows = rows[np.argsort(s.gid[rows])]
+    rows = rows[s.fixed[rows] == 0]
+
+    def acc(x):
+        s.x[rows] = x
+        sim.structure_rates()
+        return s.a[rows].copy()
+
+    return rows, acc
