@@ -250,7 +250,8 @@ class Simulation:
             if st.clamp_nodes == "mirror":
                 for d, value, _ in generate.clamp_faces(st.lo, st.hi, st.clamps, self.dp):
                     if d == axis:  # a face along another axis maps every point into its own column
-                        self.slabs.keep_together(value - 4.0 * self.h - self.dp, value + 4.0 * self.h + self.dp)
+                        band = generate.MIRROR_BAND_H * self.h + self.dp
+                        self.slabs.keep_together(value - band, value + band)
         # every rank holds the whole generated (or checkpointed) set here, so the first balance
         # needs no communication; then each keeps its slab
         self.slabs.balance(cost_histogram(self.slabs, data["xb"][:, axis], data["ptype"], case.parallel.wall_cost))

@@ -499,7 +499,7 @@ class Case:
                 else:
                     if b.clamp_nodes == "mirror":
                         errs += [(f"structures[{k}].clamp_nodes", m)
-                                 for m in generate.mirror_band_errors(b, dp, 4.0 * self.h)]
+                                 for m in generate.mirror_band_errors(b, dp, generate.MIRROR_BAND_H * self.h)]
             if b.clamp_nodes == "mirror":
                 if b.clamped_to is not None:
                     errs.append((f"structures[{k}].clamp_nodes", "mirror clamps are fixed in space: not with clamped_to "

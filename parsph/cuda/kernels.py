@@ -164,7 +164,7 @@ structure_force_one = coupling.build(DEVICE_JIT, f, pair_suction, boundary_pair,
 stress_one, energy_one = materials.build(DEVICE_JIT)
 hourglass_one, dhgc_one, rs_prepare_one, rs_one = stabilisation.build(DEVICE_JIT, w, f)
 first_one, second_one = pairs.build(DEVICE_JIT, stress_one, rs_prepare_one)
-mirror_one, neighbour_stress_one = pairs.build_mirror(DEVICE_JIT)
+mirror_one, neighbour_stress_one, transfer_all = pairs.build_mirror(DEVICE_JIT)
 cell_key = DEVICE_JIT(cells.neighbour_cell.py_func)  # the CPU's cell-offset order (sph.cells)
 is_thin, plate_one, thin_cell_key, thin_candidates, cull_row = thin.build(DEVICE_JIT, cell_key)
 
@@ -431,9 +431,7 @@ def k_mirror_transfer(mm, ag, acc, n):
     """as solid.pairs.mirror_transfer: one thread, the rows in order (a mirror may receive from two
     images on a short plate: no race, the CPU's order)"""
     if cuda.grid(1) == 0:
-        for r in range(n):
-            for d in range(acc.shape[1]):
-                acc[mm[r], d] -= ag[r, d]
+        transfer_all(mm, ag, acc)
 
 
 @KERNEL_JIT

@@ -130,6 +130,12 @@ def structure_points(spec, dp: float) -> np.ndarray:
     return np.concatenate([x[keep]] + nodes)
 
 
+# the mirror clamp's band, in smoothing lengths: the clamped particles within two kernel supports
+# (4h) of the face are images (those within 2h are free particles' neighbours, and their F needs
+# their own neighbours'); config validation, bodies.Bodies and the slab cuts all use this one value
+MIRROR_BAND_H = 4.0
+
+
 def mirror_images(spec, X, dp: float) -> tuple[np.ndarray, np.ndarray]:
     """(images, depth) of the clamped points X (n, dim) of a ``clamp_nodes: mirror`` block: each
     point reflected across the face of the first clamp box that holds it (clamp_faces), and its

@@ -158,7 +158,7 @@ class Bodies:
             if nb:
                 store.Gref[own, :, :nb] = b.ref.G[: b.n_own]
             fb += b.ref.n_fallback
-            if b.mirror:
+            if b.mirror and b in changed:  # a function of the compact gid lists, as the reference data
                 lost += self._map_mirrors(b, store)
         # the pair table needs each neighbour's own correction data (use2, L, G): ghosts get their owner's
         halo.refresh(store, ("use2", "Lref", "Gref"), SOLID)
@@ -198,7 +198,7 @@ class Bodies:
         where = {tuple(k): r for k, r in zip(np.rint(X[free] / half).astype(np.int64), free)}
         m = np.array([where.get(tuple(k), -1) for k in np.rint(img / half).astype(np.int64)], np.int64)
         exists = generate.in_block(img, b.spec.lo, b.spec.hi) & ~generate.clamped(img, b.spec.clamps)
-        band = depth < 4.0 * self.h
+        band = depth < generate.MIRROR_BAND_H * self.h
         lost = int(np.sum((m < 0) & exists & band))
         use = band & (m >= 0)
         b.mir_g, b.mir_m = g[use], m[use]

@@ -403,7 +403,8 @@ def build_mirror(jit):
                            for g = mg[r], m = mm[r] (store rows idx, compact reference X)
       neighbour_stress_one(r, ...):  acc[r] = −(1/rho0) Σ_k P_j gj[k] over the pairs k = (i, j)
                            of row i = mg[r]: pass 2's PK1 term of a particle whose own stress is
-                           zero (P_i = 0 takes P_i ga_i out), the force −∂U/∂x_g its mirror gets."""
+                           zero (P_i = 0 takes P_i ga_i out), the force −∂U/∂x_g its mirror gets
+      transfer_all(mm, ag, acc):  acc[mm[r]] −= ag[r] for every row, in order (serial)."""
 
     @jit
     def mirror_one(r, mg, mm, idx, X, x, v):
@@ -427,10 +428,17 @@ def build_mirror(jit):
                     s += P[j, a, b] * gj[k, b]
             acc[r, a] = -s / rho0
 
-    return mirror_one, neighbour_stress_one
+    @jit
+    def transfer_all(mm, ag, acc):
+        # in row order, one thread (a mirror receives from two images on a short plate)
+        for r in range(mm.shape[0]):
+            for d in range(acc.shape[1]):
+                acc[mm[r], d] -= ag[r, d]
+
+    return mirror_one, neighbour_stress_one, transfer_all
 
 
-_mirror_one, _neighbour_stress_one = build_mirror(CPU_JIT)
+_mirror_one, _neighbour_stress_one, _transfer_all = build_mirror(CPU_JIT)
 
 
 @SERIAL_JIT
@@ -449,7 +457,5 @@ def neighbour_stress_rows(mg, start, nbr, gj, P, rho0, acc):
 
 @SERIAL_JIT
 def mirror_transfer(mm, ag, acc):
-    """acc[mm[r]] −= ag[r] in row order (one image per row of mm; the same order on every backend)."""
-    for r in range(mm.shape[0]):
-        for d in range(acc.shape[1]):
-            acc[mm[r], d] -= ag[r, d]
+    """acc[mm[r]] −= ag[r] in row order (build_mirror's transfer_all; the same order on every backend)."""
+    _transfer_all(mm, ag, acc)
