@@ -1,8 +1,9 @@
 """The CUDA backend (parsph.cuda) against the CPU backend, under numba-cuda's simulator.
 
 NUMBA_ENABLE_CUDASIM must be set before numba is first imported, and the other test modules of
-the same pytest process import numba normally; so the checks run in one subprocess (this file run
-as a script with the variable set), which prints one JSON report, and the tests below read it:
+the same pytest process import numba normally; so the checks run in subprocesses (this file run
+as a script with the variable set, two shards side by side: SHARDS), each writes one JSON report,
+and the tests below read them:
 
   * every device kernel equals its CPU driver on a perturbed, moving state (2D and 3D, fluid +
     walls + an elastic plate, VEM + HPDC + DHGC + RS on): relative 1e-12 (in practice bitwise);
@@ -758,33 +759,94 @@ def ptx_check(sigs: dict) -> dict:
     return res
 
 
-def main(path_out):
+KERNEL_CHECKS = {"2d": kernel_checks, "3d": kernel_checks, "thin2d": thin_kernel_checks,
+                 "thin3d": thin_kernel_checks}
+# Two subprocesses side by side (CI has two cores), balanced by the jobs' times in one process
+# with a cold numba cache (s, 2026-12-24): 117 + 3 + 20 + 32 + 14 + 33 + 2 + 4 = 225 against
+# 37 + 109 + 50 + 26 + 21 + 14 + 21 = 278 (warm: 43 against 88). One process for all of it took
+# 500 s cold, close to pytest's 600 s per test, and CI ran past it; the two shards, cold, were
+# done after 195 and 241 s of wall time (each compiles the kernels it shares with the other).
+SHARDS = (
+    ("kernels:2d", "kernels:3d", "fluid_2d", "fsi_2d_subcycled_vem_hpdc_dhgc", "fsi_2d_single_rate",
+     "fsi_3d_subcycled", "structure_2d", "structure_2d_mirror"),
+    ("kernels:thin2d", "kernels:thin3d", "thin_plate_2d", "thin_plate_3d", *MOTION_RUNS),
+)
+
+
+def main(path_out, jobs):
+    """Run the named checks (``kernels:<key>`` or a stepper / motion run) and write their JSON
+    report: results, wall seconds and the launched kernels' signatures."""
     import time
 
     res = {"kernels": {}, "stepper": {}, "seconds": {}, "signatures": {}}
     _record_launches(res["signatures"])
+    runs = {**STEPPER_RUNS, **MOTION_RUNS}
     with tempfile.TemporaryDirectory() as tmp:
         files = _case_files(tmp)
         files["smoke"] = (CASES / "smoke_2d.yaml", [])
         files["cantilever"] = (CASES / "cantilever_plate_2d.yaml", [])
-        checks = {"2d": kernel_checks, "3d": kernel_checks, "thin2d": thin_kernel_checks, "thin3d": thin_kernel_checks}
-        for key, check in checks.items():
+        for job in jobs:
             t0 = time.perf_counter()
+            if job.startswith("kernels:"):
+                key = job.split(":", 1)[1]
+                yaml_path, sets = files[key]
+                try:
+                    res["kernels"][key] = KERNEL_CHECKS[key](yaml_path, sets)
+                except Exception as e:  # reported, the tests fail with the message
+                    res["kernels"][key] = {"error": f"{type(e).__name__}: {e}"}
+                res["seconds"][f"kernels_{key}"] = time.perf_counter() - t0
+                continue
+            key, extra, steps = runs[job]
             yaml_path, sets = files[key]
             try:
-                res["kernels"][key] = check(yaml_path, sets)
-            except Exception as e:  # reported, the tests fail with the message
-                res["kernels"][key] = {"error": f"{type(e).__name__}: {e}"}
-            res["seconds"][f"kernels_{key}"] = time.perf_counter() - t0
-        for name, (key, extra, steps) in {**STEPPER_RUNS, **MOTION_RUNS}.items():
-            t0 = time.perf_counter()
-            yaml_path, sets = files[key]
-            try:
-                res["stepper"][name] = stepper_check(yaml_path, list(sets) + extra, steps)
+                res["stepper"][job] = stepper_check(yaml_path, list(sets) + extra, steps)
             except Exception as e:
-                res["stepper"][name] = {"error": f"{type(e).__name__}: {e}"}
-            res["seconds"][name] = time.perf_counter() - t0
+                res["stepper"][job] = {"error": f"{type(e).__name__}: {e}"}
+            res["seconds"][job] = time.perf_counter() - t0
     Path(path_out).write_text(json.dumps(res, indent=1))
+
+
+class _ShardedChecks:
+    """The shards of SHARDS started at once as subprocesses (the simulator needs its own
+    interpreter); ``get(job)`` waits only for the shard that holds ``job``, so each wait falls
+    inside the pytest timeout of the test that first needs it."""
+
+    def __init__(self, tmp: Path):
+        env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1", PYTHONPATH=str(REPO))
+        env.setdefault("NUMBA_CACHE_DIR", str(REPO / ".numba_cache"))
+        env.setdefault("NUMBA_NUM_THREADS", "1")  # one core per shard
+        self.tmp, self.reports, self.procs = tmp, {}, []
+        for i, jobs in enumerate(SHARDS):
+            log = open(tmp / f"shard{i}.log", "w")
+            self.procs.append(subprocess.Popen([sys.executable, __file__, str(tmp / f"shard{i}.json"), *jobs],
+                                               env=env, stdout=log, stderr=subprocess.STDOUT))
+            log.close()
+
+    def shard(self, i: int) -> dict:
+        if i not in self.reports:
+            rc = self.procs[i].wait(timeout=900)
+            log = (self.tmp / f"shard{i}.log").read_text()
+            assert rc == 0, f"simulator checks (shard {i}) failed:\n{log[-8000:]}"
+            self.reports[i] = json.loads((self.tmp / f"shard{i}.json").read_text())
+        return self.reports[i]
+
+    def get(self, job: str) -> dict:
+        i = next(i for i, jobs in enumerate(SHARDS) if job in jobs)
+        rep = self.shard(i)
+        return rep["kernels"][job.split(":", 1)[1]] if job.startswith("kernels:") else rep["stepper"][job]
+
+    def merged(self) -> dict:
+        out = {"kernels": {}, "stepper": {}, "seconds": {}, "signatures": {}}
+        for i in range(len(SHARDS)):
+            for k, v in self.shard(i).items():
+                out[k].update(v)
+        return out
+
+    def close(self):
+        for p in self.procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
 
 
 # ====================================================================== pytest side
@@ -794,18 +856,14 @@ if __name__ != "__main__":
     pytest.importorskip("numba_cuda", reason="numba-cuda is not installed (pip install numba-cuda, extra 'gpu')")
 
     @pytest.fixture(scope="module")
-    def report(tmp_path_factory):
-        out = tmp_path_factory.mktemp("cuda") / "report.json"
-        env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1", PYTHONPATH=str(REPO))
-        env.setdefault("NUMBA_CACHE_DIR", str(REPO / ".numba_cache"))
-        r = subprocess.run([sys.executable, __file__, str(out)], env=env, capture_output=True, text=True,
-                           timeout=900)
-        assert r.returncode == 0, f"simulator checks failed:\n{r.stdout[-4000:]}\n{r.stderr[-4000:]}"
-        return json.loads(out.read_text())
+    def checks(tmp_path_factory):
+        sharded = _ShardedChecks(tmp_path_factory.mktemp("cuda"))
+        yield sharded
+        sharded.close()
 
     @pytest.mark.parametrize("dim", ["2d", "3d"])
-    def test_device_kernels_equal_cpu(report, dim):
-        res = report["kernels"][dim]
+    def test_device_kernels_equal_cpu(checks, dim):
+        res = checks.get(f"kernels:{dim}")
         assert "error" not in res, res.get("error")
         expected = {"neighbour_list", "cells_order", "eos", "walls", "continuity_velocity", "velocity_divergence", "inner_set", "fluid_rates",
                     "vem_pressure", "vem_acceleration", "hpdc_acceleration", "hpdc_rate", "structure_force",
@@ -816,8 +874,8 @@ if __name__ != "__main__":
         assert not bad, f"device kernels differ from the CPU ({dim}): {bad}"
 
     @pytest.mark.parametrize("name", list(STEPPER_RUNS) + list(MOTION_RUNS))
-    def test_device_stepper_equals_cpu(report, name):
-        res = report["stepper"][name]
+    def test_device_stepper_equals_cpu(checks, name):
+        res = checks.get(name)
         assert "error" not in res, res.get("error")
         for k in ("x", "v", "rho", "p", "a", "t"):
             assert res[k] <= TOL, f"{name}: {k} differs by {res[k]:.3e} (relative)"
@@ -829,14 +887,14 @@ if __name__ != "__main__":
             assert res["culled"][0] == res["culled"][1] > 0, res["culled"]
 
     @pytest.mark.parametrize("dim", ["thin2d", "thin3d"])
-    def test_thin_plate_kernels_equal_cpu(report, dim):
+    def test_thin_plate_kernels_equal_cpu(checks, dim):
         """Plate geometry, cell flags and the culled list on the device are the CPU's exactly, with
         the candidates in the local buffer and with a buffer of one (every row with two or more
         candidates takes the search-again branch), and so are the fluid rates and the coupling
         force over the culled list (one-sided boundary, copies, contact force); not vacuous: pairs
         are culled, rows have many candidates, fluid particles are inside the contact radius, and
         the det F <= 0 row got the reference normal."""
-        res = report["kernels"][dim]
+        res = checks.get(f"kernels:{dim}")
         assert "error" not in res, res.get("error")
         for k in ("plate_geometry", "thin_cells", "cull", "cull_search_again", "thin_fluid_rates",
                   "thin_structure_force"):
@@ -845,11 +903,11 @@ if __name__ != "__main__":
         assert res["identity_normal"] < 1e-15, res
 
     @pytest.mark.parametrize("name", list(MOTION_RUNS))
-    def test_device_wall_motion_is_the_cpu_motion(report, name):
+    def test_device_wall_motion_is_the_cpu_motion(checks, name):
         """walls.motions on the device (test_device_stepper_equals_cpu compares the fields): the
         moving walls change the fluid far beyond the tolerance (the CPU run with the motions off
         differs), and the gate is removed, on both backends, within the run."""
-        res = report["stepper"][name]
+        res = checks.get(name)
         assert "error" not in res, res.get("error")
         moved = res["solid_x_without_motion"] if name == "mounted_plate_2d" else res["x_without_motion"]
         assert moved > 1e6 * TOL, res  # the carried clamp: the plate, within 3 steps
@@ -861,12 +919,12 @@ if __name__ != "__main__":
     # stress is implemented with fused multiply-adds inside __nv_log): not a contraction of ours
     LIBDEVICE_FMA = {"parsph.cuda.kernels:k_first"}
 
-    def test_kernels_compile_for_the_cuda_target(report, tmp_path):
+    def test_kernels_compile_for_the_cuda_target(checks, tmp_path):
         """Every kernel the checks launched compiles to PTX (sm_90) through NVVM without a GPU, and
         none contains a contracted fused multiply-add (parsph.cuda.kernels.NO_FMA). Needs NVVM
         and NVRTC (pip install 'cuda-toolkit[nvvm,nvrtc]==13.*'); skipped without them."""
         rep = tmp_path / "report.json"
-        rep.write_text(json.dumps(report))
+        rep.write_text(json.dumps(checks.merged()))
         out = tmp_path / "ptx.json"
         env = {k: v for k, v in os.environ.items() if k != "NUMBA_ENABLE_CUDASIM"}
         env["PYTHONPATH"] = str(REPO)
@@ -881,11 +939,12 @@ if __name__ != "__main__":
         assert not bad, bad
         assert set(res["fma"]) <= LIBDEVICE_FMA, f"FMA contraction in {sorted(set(res['fma']) - LIBDEVICE_FMA)}"
 
-    def test_simulator_runs_stay_small(report):
+    def test_simulator_runs_stay_small(checks):
         """The checks stay CI-sized: a few hundred particles, a few steps. Their wall times are in
         the report (``seconds``) but not asserted: timing belongs in benchmarks/, and the same run
         took 4x longer on a loaded CI machine than here."""
-        sizes = {name: r.get("n", 0) for name, r in report["stepper"].items()}
+        sizes = {name: r.get("n", 0) for name, r in checks.merged()["stepper"].items()}
+        assert sorted(sizes) == sorted({**STEPPER_RUNS, **MOTION_RUNS}), sorted(sizes)  # every run in a shard
         assert all(0 < n <= 600 for n in sizes.values()), sizes
         assert all(steps <= 10 for _, _, steps in {**STEPPER_RUNS, **MOTION_RUNS}.values())
 
@@ -895,7 +954,7 @@ if __name__ == "__main__":
         rep = json.loads(Path(sys.argv[2]).read_text())
         Path(sys.argv[3]).write_text(json.dumps(ptx_check(rep["signatures"]), indent=1))
     else:
-        main(sys.argv[1])
+        main(sys.argv[1], sys.argv[2:] or [job for shard in SHARDS for job in shard])
 
 
 # ====================================================================== the CLI path
