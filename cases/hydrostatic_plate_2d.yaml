@@ -60,8 +60,8 @@
 #   fluid 1.00 dp (face 0.89).
 #   5 across, 1 s (--set particles.dp=0.01 --set time.end=1.0 --set "report.criteria[0].window=[0.5]";
 #   25 200 particles, 37 862 fluid steps, ~30 min on 1 rank x 2 threads; 2026-12-23): mean deflection
-#   over 0.5..1.0 s -7.4642e-5 m, **+8.97 %: PASSES VALIDATION.md's 10 % at 5 across** (the report's
-#   tolerance is the 10-across 5 %: add --set report.criteria[0].tolerance=0.1 at 5 across); the
+#   over 0.5..1.0 s -7.4642e-5 m, **+8.97 %: PASSES VALIDATION.md's 10 % at 5 across** (the report
+#   applies the 10 % at dp = 0.01 itself since 2026-12-24: by_dp in the criterion below); the
 #   static plate at alpha 1 -7.4596e-5 m, the FSI mean within 0.06 % of it; range -7.60e-5 ..
 #   -7.32e-5 m; 0.1-s windows from 0.1 s +8.87 / +8.67 / +9.07 / +9.30 / +8.91 / +8.66 / +9.02 /
 #   +9.29 / +8.95 % (the column's slow oscillation); drift over the last 0.1 s 0.60 % (passes);
@@ -129,6 +129,7 @@ report:
       window: [0.1]
       target: -6.85e-5
       tolerance: 0.05
+      by_dp: [{dp: 0.01, tolerance: 0.1}]  # VALIDATION.md: 10 % with 5 particles across the plate
     - name: no drift of the deflection over the last 0.1 s (< 2 %)
       kind: drift
       column: mid_y

@@ -393,6 +393,23 @@ class Parallel:
         "a virtual-dataset master), gather (rank 0 writes; for debugging); auto = mpio if available, else virtual")
 
 
+def _criteria_errors(criteria, dp) -> list[tuple[str, str]]:
+    """report.criteria checked as 'parsph-post report' will check them (parsph_post.criteria), so
+    that a typo fails before the run, not after it; nothing where parsph_post is not installed."""
+    if not criteria:
+        return []
+    try:
+        from parsph_post.criteria import check_criteria
+        from parsph_post.reader import PostError
+    except ImportError:  # a separate package: the report checks them when it runs
+        return []
+    try:
+        check_criteria([dict(c) if isinstance(c, dict) else c for c in criteria], dp=dp)
+    except PostError as e:
+        return [("report.criteria", m.strip()) for m in str(e).splitlines()[1:]] or [("report.criteria", str(e))]
+    return []
+
+
 @dataclass(frozen=True)
 class Report:
     criteria: tuple[dict, ...] = param((), help="pass criteria evaluated by 'parsph-post report' "
@@ -595,6 +612,7 @@ class Case:
             errs.append(("time.dt_max", "must be positive"))
         if h <= 0:
             errs.append(("particles", "h must be positive"))
+        errs += _criteria_errors(self.report.criteria, dp)
         return errs
 
     # derived quantities (one place for each)

@@ -2,7 +2,8 @@
 
 A case lists its criteria in the resolved config under ``report.criteria``; each entry is a
 mapping with ``name`` (unique), ``kind`` (a key of ``KINDS``), optional ``informational: true``
-(printed and stored, never fails the report) and the parameters of its kind::
+(printed and stored, never fails the report), optional ``by_dp`` (parameters that differ with the
+run's particle spacing, see ``check_criteria``) and the parameters of its kind::
 
     report:
       criteria:
@@ -142,12 +143,50 @@ def criterion(kind: str, *, validate: Callable | None = None, **params):
     return deco
 
 
-COMMON_KEYS = ("name", "kind", "informational")
+COMMON_KEYS = ("name", "kind", "informational", "by_dp")
+# two spacings are the same resolution within this relative difference (a --set of 0.01 against
+# a case file's 1e-2, or a dp computed as L / n)
+DP_RTOL = 1e-9
 
 
-def check_criteria(entries) -> list[dict]:
+def _by_dp(raw, spec) -> list[tuple[float, dict]]:
+    """Check a criterion's ``by_dp`` list: ``[{dp: <spacing>, <parameter>: <value>, ...}, ...]``,
+    each entry naming one particle spacing (m) and the parameters of the criterion's kind (or
+    ``informational``) that replace the criterion's own at that spacing; raises ValueError."""
+    if not isinstance(raw, list) or not raw:
+        raise ValueError(f"expected a list of mappings {{dp: <spacing>, <parameter>: <value>}}, got {raw!r}")
+    out = []
+    for j, e in enumerate(raw):
+        if not isinstance(e, dict) or "dp" not in e:
+            raise ValueError(f"[{j}]: expected a mapping with 'dp' and the parameters it changes, got {e!r}")
+        dp = _positive(e["dp"])
+        over = {k: v for k, v in e.items() if k != "dp"}
+        if not over:
+            raise ValueError(f"[{j}] (dp = {dp:g}): names no parameter to change")
+        for k in over:
+            if k not in spec and k != "informational":
+                raise ValueError(f"[{j}] (dp = {dp:g}): unknown parameter {k!r} (parameters: {', '.join(spec)}, "
+                                 "informational)")
+        if any(abs(dp - d) <= DP_RTOL * dp for d, _ in out):
+            raise ValueError(f"[{j}]: dp = {dp:g} is listed twice")
+        out.append((dp, over))
+    return out
+
+
+def check_criteria(entries, dp: float | None = None) -> list[dict]:
     """Check a ``report.criteria`` list; return one dict per criterion with ``name``, ``kind``,
-    ``informational`` and ``params`` (defaults filled in, values converted).
+    ``informational``, ``params`` (defaults filled in, values converted) and ``resolution`` (the
+    ``by_dp`` spacing whose parameters were used, else None).
+
+    ``by_dp`` lets a criterion's parameters depend on the resolution, as VALIDATION.md's do (case
+    4: 5 % with 10 particles across the plate, 10 % at 5)::
+
+        - {name: w_mid, kind: time_average, column: mid_y, target: -6.85e-5, tolerance: 0.05,
+           by_dp: [{dp: 0.01, tolerance: 0.1}]}
+
+    ``dp`` is the run's particle spacing (``particles.dp``): the entry with the same spacing
+    (relative ``DP_RTOL``) replaces the parameters it names; at any other spacing, or with
+    ``dp=None``, the criterion's own apply. Every entry is checked whatever ``dp`` is.
 
     Raises ``PostError`` listing every problem at once (unknown kind, missing or unknown
     parameter, wrong type, repeated name), each naming its criterion.
@@ -182,7 +221,28 @@ def check_criteria(entries) -> list[dict]:
             errors.append(f"{label}: unknown kind {kind!r} (known: {', '.join(sorted(KINDS))})")
             continue
         spec = KINDS[kind].params
-        params, n_errors = {}, len(errors)
+        params, n_errors, resolution = {}, len(errors), None
+        if "by_dp" in e:
+            try:
+                table = _by_dp(e["by_dp"], spec)
+            except ValueError as exc:
+                errors.append(f"{label}: by_dp{exc}" if str(exc).startswith("[") else f"{label}: by_dp: {exc}")
+                table = []
+            for d, over in table:
+                if not isinstance(over.get("informational", False), bool):
+                    errors.append(f"{label}: by_dp (dp = {d:g}): informational: expected true or false, "
+                                  f"got {over['informational']!r}")
+                for key, value in over.items():  # checked here also where the run's dp is another
+                    if key != "informational":
+                        try:
+                            spec[key][1](value)
+                        except ValueError as exc:
+                            errors.append(f"{label}: by_dp (dp = {d:g}): {key}: {exc}")
+            match = [(d, over) for d, over in table if dp is not None and abs(dp - d) <= DP_RTOL * d]
+            if match:
+                resolution, over = match[0]
+                e = {k: v for k, v in e.items() if k != "by_dp"} | over
+                info = e.get("informational", False)
         for key in e:
             if key not in COMMON_KEYS and key not in spec:
                 errors.append(f"{label}: unknown parameter {key!r} for kind {kind} "
@@ -204,7 +264,8 @@ def check_criteria(entries) -> list[dict]:
                 KINDS[kind].validate(params)
             except ValueError as exc:
                 errors.append(f"{label}: {exc}")
-        out.append({"name": name, "kind": kind, "informational": info is True, "params": params})
+        out.append({"name": name, "kind": kind, "informational": info is True, "params": params,
+                    "resolution": resolution})
     if errors:
         raise PostError("invalid report criteria:\n  " + "\n  ".join(errors))
     return out

@@ -3,7 +3,8 @@
 ``DIR/report.json``::
 
     {"case": <case.name>,
-     "criteria": [{"name", "kind", "value", "target", "passed", "informational", "detail"}, ...],
+     "criteria": [{"name", "kind", "value", "target", "passed", "informational", "detail",
+                   "resolution" (the by_dp spacing whose parameters applied, or null)}, ...],
      "passed": <every non-informational criterion passed>,
      "run": {"state", "time", "time_end", "message"}}   (status.json and time.end, when there is a status.json)
 
@@ -33,7 +34,13 @@ def configured_criteria(run: Run) -> list[dict]:
     entries = report.get("criteria") if isinstance(report, dict) else None
     if not entries:
         raise PostError(f"case {run.case_name!r} lists no report.criteria: nothing to evaluate")
-    return crit.check_criteria(entries)
+    particles = run.config.get("particles")
+    dp = particles.get("dp") if isinstance(particles, dict) else None
+    try:
+        dp = None if dp is None else float(dp)
+    except (TypeError, ValueError):
+        dp = None
+    return crit.check_criteria(entries, dp=dp)
 
 
 def _plain(v):
@@ -69,7 +76,9 @@ def evaluate_all(run: Run, checked: list[dict], *, series: bool = False):
             "target": _plain(r.target) if r else None,
             "passed": bool(r.passed) if r else False,
             "informational": c["informational"],
-            "detail": r.detail if r else f"error: {errors[-1].split(': ', 1)[1]}",
+            "detail": (r.detail if r else f"error: {errors[-1].split(': ', 1)[1]}")
+            + ("" if c.get("resolution") is None else f" [by_dp: the parameters for dp = {c['resolution']:g}]"),
+            "resolution": c.get("resolution"),
         })
     return rows, results, errors
 

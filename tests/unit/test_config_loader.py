@@ -410,6 +410,29 @@ def test_case_gravity_default_follows_dim():
                         overrides=["dim=3"]).gravity == (0.0, 0.0, -9.81)
 
 
+def test_report_criteria_are_checked_before_the_run():
+    """A typo in report.criteria is a config error of parsph check / run (parsph_post's own
+    checker, with the run's dp for by_dp), not a failure of 'parsph-post report' hours later."""
+    from parsph.config.schema import Case
+
+    def case(criteria, dp=0.1):
+        return from_mapping(Case, {"case": {"name": "r"}, "particles": {"dp": dp}, "fluid": {"u_ref": 2.0},
+                                   "fluid_blocks": [{"lo": [0, 0], "hi": [1, 1]}], "time": {"end": 1.0},
+                                   "report": {"criteria": criteria}})
+
+    good = {"name": "w", "kind": "time_average", "column": "mid_y", "window": [0.5], "target": -6.85e-5,
+            "tolerance": 0.05, "by_dp": [{"dp": 0.1, "tolerance": 0.1}]}
+    assert case([good]).report.criteria[0]["by_dp"] == [{"dp": 0.1, "tolerance": 0.1}]
+    with pytest.raises(ConfigError) as e:
+        case([dict(good, tolerence=0.1), {"name": "k", "kind": "no_such_kind"}])
+    msgs = e.value.errors
+    assert any(m.startswith("report.criteria: report.criteria[0] ('w'): unknown parameter 'tolerence'") for m in msgs), msgs
+    assert any("report.criteria[1] ('k'): unknown kind 'no_such_kind'" in m for m in msgs), msgs
+    with pytest.raises(ConfigError) as e:
+        case([dict(good, by_dp=[{"dp": 0.1, "window": [0.9, 0.2]}])])
+    assert any("by_dp (dp = 0.1): window: expected [t0, t1] with t0 < t1" in m for m in e.value.errors), e.value.errors
+
+
 def _plate_case(tmp_path, clamp_hi_x, extra=""):
     p = tmp_path / "plate.yaml"
     p.write_text(f"""

@@ -129,6 +129,45 @@ def test_time_average_time_not_increasing_is_an_error(tmp_path, capsys):
     assert "not increasing" in capsys.readouterr().err
 
 
+def test_by_dp_parameters_follow_the_runs_spacing(tmp_path, capsys):
+    """VALIDATION.md case 4: 5 % with 10 particles across the plate, 10 % at 5. The same +8 %
+    mean passes at dp = 0.01 (the by_dp entry's 10 %, also when the spacing is written 1e-2 or
+    computed), fails at dp = 0.005 and with no particles.dp (the criterion's own 5 %)."""
+    crit = dict(AVG, by_dp=[{"dp": 0.01, "tolerance": 0.1}, {"dp": 0.0125, "informational": True}])
+    d = _uneven_ramp(1.08 * W_MID / 0.75)
+    out = {}
+    for name, dp in (("dp01", 0.01), ("dp01_str", "1e-2"), ("dp01_sum", 0.1 / 10), ("dp005", 0.005),
+                     ("dp0125", 0.0125), ("none", None)):
+        config = {"case": {"name": name}, "report": {"criteria": [crit]}}
+        if dp is not None:
+            config["particles"] = {"dp": dp}
+        run = syn.write_run(tmp_path / name, [], config=config, diagnostics=_csv(d))
+        code = main(["report", str(run)])
+        capsys.readouterr()
+        row = json.loads((run / "report.json").read_text())["criteria"][0]
+        out[name] = (code, row)
+    for name in ("dp01", "dp01_str", "dp01_sum"):
+        code, row = out[name]
+        assert code == 0 and row["passed"] and row["target"] == W_MID and row["resolution"] == 0.01, (name, row)
+        assert "tolerance 10.00%" in row["detail"], row
+        assert "[by_dp: the parameters for dp = 0.01]" in row["detail"]
+    for name in ("dp005", "none"):
+        code, row = out[name]
+        assert code == 1 and not row["passed"] and row["resolution"] is None and "by_dp" not in row["detail"], row
+    code, row = out["dp0125"]  # informational at that spacing: reported, never fails the report
+    assert code == 0 and not row["passed"] and row["informational"] and row["resolution"] == 0.0125, row
+    # every entry is checked, whatever the run's spacing
+    assert "by_dp (dp = 0.01): tolerance: expected a number >= 0" in _bad(dict(AVG, by_dp=[{"dp": 0.01, "tolerance": -1}]))
+    assert "by_dp[0] (dp = 0.01): unknown parameter 'tolerence'" in _bad(dict(AVG, by_dp=[{"dp": 0.01, "tolerence": 0.1}]))
+    assert "by_dp[0] (dp = 0.01): names no parameter" in _bad(dict(AVG, by_dp=[{"dp": 0.01}]))
+    assert "by_dp[1]: dp = 0.01 is listed twice" in _bad(dict(AVG, by_dp=[{"dp": 0.01, "tolerance": 0.1},
+                                                                          {"dp": 1e-2, "tolerance": 0.2}]))
+    assert "by_dp[0]: expected a mapping with 'dp'" in _bad(dict(AVG, by_dp=[{"tolerance": 0.1}]))
+    assert "by_dp: expected a list of mappings" in _bad(dict(AVG, by_dp={"dp": 0.01}))
+    assert "dp: expected a positive number" in _bad(dict(AVG, by_dp=[{"dp": 0, "tolerance": 0.1}]))
+    assert "informational: expected true or false" in _bad(dict(AVG, by_dp=[{"dp": 0.01, "informational": 1}]))
+
+
 # ------------------------------------------------------------------ drift
 
 DRIFT = {"name": "drift", "kind": "drift", "column": "mid_y", "interval": 0.1, "tolerance": 0.02}

@@ -44,7 +44,8 @@ def test_bottom_pressure_passes_on_hydrostatic_lattice_and_report_json(tmp_path,
     rows = {r["name"]: r for r in rep["criteria"]}
     assert list(rows) == ["bottom_pressure", "flat_surface", "in_tank", "very_still"]
     for r in rows.values():
-        assert set(r) == {"name", "kind", "value", "target", "passed", "informational", "detail"}
+        assert set(r) == {"name", "kind", "value", "target", "passed", "informational", "detail", "resolution"}
+        assert r["resolution"] is None  # no by_dp entries
     b = rows["bottom_pressure"]
     assert b["kind"] == "bottom_pressure" and b["passed"] is True and b["informational"] is False
     assert b["target"] == pytest.approx(RHO * G * H)
