@@ -32,9 +32,10 @@
 #             same 0.45 s gives period 0.287628 s (+3.874 %), first peak 0.0253401 m (+0.836 %),
 #             energy within 1.817 %, in 2 min 21 s here (1 thread, beside a 2-thread run).
 #             H/dp = 8 runs at 0.233 M particle-steps/s on 1 rank x 2 threads (quiet): 1 s in ~45 min.
-#        full (this file, H/dp = 4, 1 s) and --set particles.dp=0.0025 (H/dp = 8, 13 000 particles,
-#             ~10x the CI cost per period: hours here) or 0.002 (H/dp = 10, the 2D CI resolution,
-#             26 000 particles: for a cluster). Measured at H/dp = 8 over 0.45 s (2026-12-14,
+#        full --set particles.dp=0.0025 (H/dp = 8, 13 000 particles, 1 s: the validated tier, every
+#             criterion passes, below; ~45 min on 1 rank x 2 threads on a quiet machine); this file as
+#             is (H/dp = 4, 1 s) is a resolution study (period +3.87 %: fails 3 %), 0.002 (H/dp = 10,
+#             the 2D CI resolution, 26 000 particles) one for a cluster. Measured at H/dp = 8 over 0.45 s (2026-12-14,
 #             1 thread, 29 351 steps, 1 h 40 min on a shared core): period 0.27944 s, +0.92 %
 #             (PASSES 3 %; H/dp = 4: +3.87 %, so about second order between them), first peak
 #             0.024896 m, -0.93 % (passes), KE + strain energy within 1.28 % (passes); the decay

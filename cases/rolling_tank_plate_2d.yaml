@@ -124,3 +124,4 @@ report:
       kind: column_min
       column: min_fs_distance
       limit: 0.001
+      by_dp: [{dp: 0.001, limit: 0.0005}]  # 0.5 dp at the refinement too

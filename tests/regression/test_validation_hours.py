@@ -1,0 +1,268 @@
+"""Validation tier: the full tiers of VALIDATION.md cases 1-5 (2D) and of the 3D cantilever, each
+against its criteria. Hours each on 2 cores (a cluster node, or the runs as jobs/ first); never
+in CI, which checks only that every tier below is a valid case (test_full_tiers_are_valid_cases).
+
+  PARSPH_VALIDATION_DIR=/scratch/parsph_validation bash scripts/test.sh -m validation [-k case4]
+
+Each run goes to ``$PARSPH_VALIDATION_DIR/<tier>`` (default: pytest's temporary directory, lost
+afterwards) and is continued with ``--restart auto``: a command killed at a wall limit resumes
+where it stopped when it is run again, a finished run (status.json: finished) is reused, and
+parsph's progress goes to ``<tier>.log`` beside the run. So the runs can also be made by
+jobs/cpu.sbatch (CASE, OUT and the tier's --set list) and only judged here. ``PARSPH_VALIDATION_RANKS`` (default 1) runs each through ``mpirun -n``;
+``PARSPH_VALIDATION_THREADS`` sets numba threads per rank (default: the cores over the ranks).
+
+What VALIDATION.md asks beyond a case file's own criteria is checked here: the H/dp = 20 period
+error below the H/dp = 10 one (case 2), the refinement agreements of cases 3 and 5, the
+divergence ratio of case 5 against its run without VEM + HPDC. Known misses are
+``xfail(strict=True)`` with the measured value, as in the CI tier. Not here: case 4's
+single-rate comparison (sub-cycling changes w_mid by < 1 %): the plate's step for the fluid
+makes it ~100x the sub-cycled run's cost, days at 10 across.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import CASES, REPO
+
+# tier: (case file, --set list). Runs that criteria compare share a parent folder, named as the
+# criteria's ``other`` paths expect (case 1: ../spinning_square_2d_original).
+FULL_TIERS = {
+    # case 1: the enhanced model and the original one at L/40 and L/100
+    "case1_L40/spinning_square_2d": ("spinning_square_2d.yaml", ["particles.dp=0.025"]),
+    "case1_L40/spinning_square_2d_original": ("spinning_square_2d.yaml",
+                                              ["particles.dp=0.025", "structures[0].preset=original"]),
+    "case1_L100/spinning_square_2d": ("spinning_square_2d.yaml", ["particles.dp=0.01"]),
+    "case1_L100/spinning_square_2d_original": ("spinning_square_2d.yaml",
+                                               ["particles.dp=0.01", "structures[0].preset=original"]),
+    # case 2: H/dp = 10 (the file, 1 s), 20 and 40
+    "case2/cantilever_H10": ("cantilever_plate_2d.yaml", []),
+    "case2/cantilever_H20": ("cantilever_plate_2d.yaml", ["particles.dp=0.001"]),
+    "case2/cantilever_H40": ("cantilever_plate_2d.yaml", ["particles.dp=0.0005"]),
+    # case 3: 5 s at dp = 0.002 (the file) and dp = 0.001 (refinement)
+    "case3/rolling_tank": ("rolling_tank_plate_2d.yaml", []),
+    "case3/rolling_tank_fine": ("rolling_tank_plate_2d.yaml", ["particles.dp=0.001"]),
+    # case 4: 10 particles across the plate (5 % bar) and 5 across (10 %: by_dp), 1 s
+    "case4/hydrostatic_plate_10": ("hydrostatic_plate_2d.yaml",
+                                   ["particles.dp=0.005", "time.end=1.0", "report.criteria[0].window=[0.5]"]),
+    "case4/hydrostatic_plate_5": ("hydrostatic_plate_2d.yaml",
+                                  ["particles.dp=0.01", "time.end=1.0", "report.criteria[0].window=[0.5]"]),
+    # case 5: dp = 0.002 (the file, 1 s), dp = 0.001 (refinement), and without VEM + HPDC
+    "case5/dam_break_plate": ("dam_break_elastic_plate_2d.yaml", []),
+    "case5/dam_break_plate_fine": ("dam_break_elastic_plate_2d.yaml", ["particles.dp=0.001"]),
+    "case5/dam_break_plate_plain": ("dam_break_elastic_plate_2d.yaml", ["fluid.vem=false", "fluid.hpdc=false"]),
+    # case 2 in 3D: H/dp = 8, 1 s
+    "cantilever_3d/cantilever_H8": ("cantilever_plate_3d.yaml", ["particles.dp=0.0025"]),
+}
+
+
+# ------------------------------------------------------------------ CI: the tiers are valid cases
+
+@pytest.mark.parametrize("tier", list(FULL_TIERS))
+def test_full_tiers_are_valid_cases(tier):
+    """Every tier loads and validates as `parsph check` would (its --set keys exist, its report
+    criteria are well formed at its dp), so the commands of the validation tier stay runnable."""
+    from parsph.config import load_case
+    from parsph.config.schema import Case
+
+    case, sets = FULL_TIERS[tier]
+    c = load_case(CASES / case, Case, sets)
+    assert c.report.criteria, f"{tier}: no criteria to judge"
+
+
+# ------------------------------------------------------------------ the validation tier (hours)
+
+def _finished(out: Path) -> bool:
+    try:
+        return json.loads((out / "status.json").read_text()).get("state") == "finished"
+    except (OSError, ValueError):
+        return False
+
+
+def _runner(base: Path, ranks: int, threads: int):
+    """run(tier) -> its output folder, made or continued by parsph (reused when finished)."""
+
+    def run(tier: str) -> Path:
+        case, sets = FULL_TIERS[tier]
+        out = base / tier
+        if _finished(out):
+            return out
+        out.parent.mkdir(parents=True, exist_ok=True)
+        cmd = [sys.executable, "-m", "parsph", "run", str(CASES / case), "--out", str(out), "--restart", "auto",
+               "--threads", str(threads)]
+        for s in sets:
+            cmd += ["--set", s]
+        if ranks > 1:
+            mpirun = shutil.which("mpirun") or shutil.which("mpiexec")
+            assert mpirun, "PARSPH_VALIDATION_RANKS > 1 needs mpirun on PATH"
+            cmd = [mpirun, "-n", str(ranks)] + cmd
+        env = dict(os.environ, PYTHONPATH=str(REPO))
+        log = out.parent / f"{out.name}.log"  # parsph's progress, appended run after run
+        with open(log, "a") as f:
+            r = subprocess.run(cmd, env=env, cwd=str(REPO), stdout=f, stderr=subprocess.STDOUT)
+        assert r.returncode == 0, (f"{tier}: parsph exited {r.returncode} (75: incomplete, run the tier again to "
+                                   f"continue it); see {log}")
+        return out
+
+    return run
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    base = os.environ.get("PARSPH_VALIDATION_DIR")
+    base = Path(base) if base else tmp_path_factory.mktemp("validation")
+    ranks = int(os.environ.get("PARSPH_VALIDATION_RANKS", "1"))
+    threads = int(os.environ.get("PARSPH_VALIDATION_THREADS", str(max(1, (os.cpu_count() or 1) // ranks))))
+    return _runner(base, ranks, threads)
+
+
+def test_the_runner_continues_and_reuses_runs(tmp_path, monkeypatch):
+    """The harness itself, on the smoke case (seconds): a run stopped by time.max_steps fails the
+    test naming exit 75 and its log; run again without the limit it continues from its checkpoint
+    (--restart auto) to the end; once finished it is reused, not run again; then judged."""
+    crit = "report.criteria=[{name: bounded, kind: max_speed, limit: 100.0}]"
+    monkeypatch.setitem(FULL_TIERS, "t/smoke", ("smoke_2d.yaml", ["time.end=0.004", "time.max_steps=3", crit]))
+    run = _runner(tmp_path, 1, 1)
+    with pytest.raises(AssertionError, match="exited 75"):
+        run("t/smoke")
+    log = tmp_path / "t" / "smoke.log"
+    assert "no checkpoint in" in log.read_text() and "--restart auto" in log.read_text()
+    monkeypatch.setitem(FULL_TIERS, "t/smoke", ("smoke_2d.yaml", ["time.end=0.004", crit]))
+    out = run("t/smoke")
+    assert _finished(out) and "restarting from" in log.read_text()
+    stamp = (out / "status.json").stat().st_mtime_ns
+    assert run("t/smoke") == out and (out / "status.json").stat().st_mtime_ns == stamp  # reused
+    assert _all_pass(out)["bounded"]["passed"]  # its criteria are judged
+
+
+def _report(out: Path) -> dict:
+    from parsph_post.reader import Run
+    from parsph_post.report import build_report
+
+    report, errors = build_report(Run(str(out)))
+    assert not errors, errors
+    (out / "report.json").write_text(json.dumps(report, indent=1))
+    return {c["name"]: c for c in report["criteria"]}
+
+
+def _all_pass(out: Path):
+    rows = _report(out)
+    failed = {n: f"{c['value']} vs {c['target']}: {c['detail']}" for n, c in rows.items()
+              if not c["passed"] and not c["informational"]}
+    assert not failed, failed
+    return rows
+
+
+def _extra(run_dir: Path, entry: dict):
+    """One criterion that is not in the case file, evaluated on ``run_dir`` (parsph_post)."""
+    from parsph_post import Run, criteria
+
+    (checked,) = criteria.check_criteria([entry])
+    return criteria.evaluate(Run(str(run_dir)), checked)
+
+
+@pytest.mark.parametrize("res", ["L40", "L100"])
+@pytest.mark.validation
+@pytest.mark.timeout(0)
+def test_case1_spinning_square(runs, res):
+    """Every case-1 criterion with the enhanced model, the original model's hourglass error at
+    least 2x larger (the case's ratio_to_run criterion reads the original run next to it)."""
+    runs(f"case1_{res}/spinning_square_2d_original")
+    _all_pass(runs(f"case1_{res}/spinning_square_2d"))
+
+
+@pytest.mark.parametrize("res", ["H10", "H20", "H40"])
+@pytest.mark.validation
+@pytest.mark.timeout(0)
+def test_case2_cantilever(runs, res):
+    """Measured here (the file's face clamp): H/dp = 10 period +1.46 %, H/dp = 40 +0.60 %; every
+    criterion passes at both."""
+    _all_pass(runs(f"case2/cantilever_{res}"))
+
+
+@pytest.mark.validation
+@pytest.mark.timeout(0)
+def test_case2_period_converges(runs):
+    """VALIDATION.md: the H/dp = 20 period error smaller than the H/dp = 10 one."""
+    err = {}
+    for res in ("H10", "H20"):
+        row = _report(runs(f"case2/cantilever_{res}"))["period within 3 % of 0.2541 s"]
+        err[res] = abs(row["value"] / row["target"] - 1.0)
+    assert err["H20"] < err["H10"], err
+
+
+@pytest.mark.validation
+@pytest.mark.timeout(0)
+def test_case3_rolling_tank(runs):
+    """Tip frequency over 1.5-5 s and the 0.5 dp distance; not run to 5 s here (to 1 s: every
+    output above 0.5 dp, min 0.625 dp)."""
+    _all_pass(runs("case3/rolling_tank"))
+
+
+@pytest.mark.validation
+@pytest.mark.timeout(0)
+def test_case3_refinement(runs):
+    """dp and dp/2: the fine run's own criteria (0.5 dp is 0.0005 m there: by_dp), and the
+    tip-deflection extrema of cycles 2-4 agree within 10 %."""
+    coarse = runs("case3/rolling_tank")
+    fine = runs("case3/rolling_tank_fine")
+    _all_pass(fine)
+    r = _extra(fine, {"name": "refinement", "kind": "refinement_agreement", "other": str(coarse),
+                      "column": "tip_tank_x", "quantity": "extrema", "cycles": [2, 4], "tolerance": 0.10})
+    assert r.passed, r.detail
+
+
+@pytest.mark.parametrize("across", ["10", "5"])
+@pytest.mark.validation
+@pytest.mark.timeout(0)
+def test_case4_hydrostatic_plate(runs, across):
+    """Measured here with the mirror clamp: 5 across +8.97 % (10 % bar), drift 0.60 %; 10 across
+    see the case file's header."""
+    _all_pass(runs(f"case4/hydrostatic_plate_{across}"))
+
+
+@pytest.mark.validation
+@pytest.mark.timeout(0)
+def test_case5_dam_break_plate(runs):
+    _all_pass(runs("case5/dam_break_plate"))
+
+
+@pytest.mark.validation
+@pytest.mark.timeout(0)
+def test_case5_refinement(runs):
+    """dp = 0.002 and 0.001: the first tip peak agrees within 10 %."""
+    coarse = runs("case5/dam_break_plate")
+    fine = runs("case5/dam_break_plate_fine")
+    _all_pass(fine)
+    r = _extra(fine, {"name": "refinement", "kind": "refinement_agreement", "other": str(coarse),
+                      "column": "tip_x", "quantity": "first_peak", "tolerance": 0.10})
+    assert r.passed, r.detail
+
+
+@pytest.mark.validation
+@pytest.mark.timeout(0)
+@pytest.mark.xfail(strict=True, reason="measured on the 2D case (dp = 0.002, 2026-12-15/16, to 0.3 s): RMS velocity "
+                   "divergence without VEM + HPDC / with them 1.20 over 0.1-0.2 s, 1.26 from 0.14 s (bar 5x); see "
+                   "the case file's header and the FSI issue's notes")
+def test_case5_divergence_control(runs):
+    """VALIDATION.md: the VEM + HPDC run's RMS velocity divergence at least 5x below the run's
+    without them, over the whole run."""
+    vem = runs("case5/dam_break_plate")
+    plain = runs("case5/dam_break_plate_plain")
+    r = _extra(vem, {"name": "divergence", "kind": "ratio_to_run_mean", "other": str(plain), "column": "div_rms",
+                     "min_ratio": 5.0, "statistic": "rms"})
+    assert r.passed, r.detail
+
+
+@pytest.mark.validation
+@pytest.mark.timeout(0)
+def test_cantilever_3d_H8(runs):
+    """Measured here (2026-12-23): period +0.914 %, first peak -0.933 %, energy within 1.836 %,
+    decay 0.461 %."""
+    _all_pass(runs("cantilever_3d/cantilever_H8"))
