@@ -7,8 +7,9 @@ in CI, which checks only that every tier below is a valid case (test_full_tiers_
 Each run goes to ``$PARSPH_VALIDATION_DIR/<tier>`` (default: pytest's temporary directory, lost
 afterwards) and is continued with ``--restart auto``: a command killed at a wall limit resumes
 where it stopped when it is run again, a finished run (status.json: finished) is reused, and
-parsph's progress goes to ``<tier>.log`` beside the run. So the runs can also be made by
-jobs/cpu.sbatch (CASE, OUT and the tier's --set list) and only judged here. ``PARSPH_VALIDATION_RANKS`` (default 1) runs each through ``mpirun -n``;
+parsph's progress goes to ``<tier>.log`` beside the run. So the runs can also be made as jobs
+and only judged here: ``python tests/regression/test_validation_hours.py DIR`` prints one
+``CASE=... OUT=DIR/<tier> jobs/chain.sh -n 4 jobs/cpu.sbatch -- --set ...`` line per tier. ``PARSPH_VALIDATION_RANKS`` (default 1) runs each through ``mpirun -n``;
 ``PARSPH_VALIDATION_THREADS`` sets numba threads per rank (default: the cores over the ranks).
 
 What VALIDATION.md asks beyond a case file's own criteria is checked here: the H/dp = 20 period
@@ -29,7 +30,9 @@ from pathlib import Path
 
 import pytest
 
-from conftest import CASES, REPO
+if __name__ == "__main__":  # run as a script: conftest lives in tests/
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from conftest import CASES, REPO  # noqa: E402
 
 # tier: (case file, --set list). Runs that criteria compare share a parent folder, named as the
 # criteria's ``other`` paths expect (case 1: ../spinning_square_2d_original).
@@ -62,6 +65,18 @@ FULL_TIERS = {
 }
 
 
+def job_lines(base: str) -> list[str]:
+    """One jobs/chain.sh command per tier (jobs/README.md): CASE and OUT, the tier's --set list."""
+    import shlex
+
+    out = []
+    for tier, (case, sets) in FULL_TIERS.items():
+        args = " ".join(f"--set {shlex.quote(x)}" for x in sets)
+        out.append(f"CASE=cases/{case} OUT={shlex.quote(str(Path(base) / tier))} jobs/chain.sh -n 4 jobs/cpu.sbatch"
+                   + (f" -- {args}" if args else ""))
+    return out
+
+
 # ------------------------------------------------------------------ CI: the tiers are valid cases
 
 @pytest.mark.parametrize("tier", list(FULL_TIERS))
@@ -74,6 +89,16 @@ def test_full_tiers_are_valid_cases(tier):
     case, sets = FULL_TIERS[tier]
     c = load_case(CASES / case, Case, sets)
     assert c.report.criteria, f"{tier}: no criteria to judge"
+
+
+def test_job_lines_name_every_tier():
+    """The printed job commands (this file as a script) carry each tier's case, folder and sets."""
+    lines = job_lines("/scratch/v")
+    assert len(lines) == len(FULL_TIERS)
+    for line, (tier, (case, sets)) in zip(lines, FULL_TIERS.items()):
+        assert line.startswith(f"CASE=cases/{case} OUT=/scratch/v/{tier} jobs/chain.sh -n 4 jobs/cpu.sbatch")
+        assert line.count("--set ") == len(sets) and (" -- --set " in line) == bool(sets)
+    assert "--set 'report.criteria[0].window=[0.5]'" in lines[list(FULL_TIERS).index("case4/hydrostatic_plate_10")]
 
 
 # ------------------------------------------------------------------ the validation tier (hours)
@@ -266,3 +291,9 @@ def test_cantilever_3d_H8(runs):
     """Measured here (2026-12-23): period +0.914 %, first peak -0.933 %, energy within 1.836 %,
     decay 0.461 %."""
     _all_pass(runs("cantilever_3d/cantilever_H8"))
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        sys.exit("usage: python tests/regression/test_validation_hours.py DIR  (prints one job command per tier)")
+    print("\n".join(job_lines(sys.argv[1])))
