@@ -13,9 +13,9 @@ and only judged here: ``python tests/regression/test_validation_hours.py DIR`` p
 ``PARSPH_VALIDATION_THREADS`` sets numba threads per rank (default: the cores over the ranks).
 
 What VALIDATION.md asks beyond a case file's own criteria is checked here: the H/dp = 20 period
-error below the H/dp = 10 one (case 2), the refinement agreements of cases 3 and 5, the
-divergence ratio of case 5 against its run without VEM + HPDC. Known misses are
-``xfail(strict=True)`` with the measured value, as in the CI tier. Not here: case 4's
+error below the H/dp = 10 one and DHGC's below constant alpha = 5's (case 2), the refinement
+agreements of cases 3 and 5, the divergence ratio of case 5 against its run without VEM + HPDC.
+Known misses are ``xfail(strict=True)`` with the measured value, as in the CI tier. Not here: case 4's
 single-rate comparison (sub-cycling changes w_mid by < 1 %): the plate's step for the fluid
 makes it ~100x the sub-cycled run's cost, days at 10 across.
 """
@@ -48,6 +48,8 @@ FULL_TIERS = {
     "case2/cantilever_H10": ("cantilever_plate_2d.yaml", []),
     "case2/cantilever_H20": ("cantilever_plate_2d.yaml", ["particles.dp=0.001"]),
     "case2/cantilever_H40": ("cantilever_plate_2d.yaml", ["particles.dp=0.0005"]),
+    "case2/cantilever_H10_alpha5": ("cantilever_plate_2d.yaml", ["structures[0].hourglass.kind=constant",
+                                                                 "structures[0].hourglass.alpha=5.0"]),
     # case 3: 5 s at dp = 0.002 (the file) and dp = 0.001 (refinement)
     "case3/rolling_tank": ("rolling_tank_plate_2d.yaml", []),
     "case3/rolling_tank_fine": ("rolling_tank_plate_2d.yaml", ["particles.dp=0.001"]),
@@ -220,6 +222,21 @@ def test_case2_period_converges(runs):
         row = _report(runs(f"case2/cantilever_{res}"))["period within 3 % of 0.2541 s"]
         err[res] = abs(row["value"] / row["target"] - 1.0)
     assert err["H20"] < err["H10"], err
+
+
+@pytest.mark.validation
+@pytest.mark.timeout(0)
+@pytest.mark.xfail(strict=True, reason="measured (face clamp, H/dp = 10, 1 s): DHGC + RS T = 0.25782 s (+1.46 %), "
+                   "constant alpha = 5 + RS 0.25619 s (+0.82 %); at H/dp = 20 +0.83 / +0.51 %. The plate is softer "
+                   "than the thin plate, alpha = 5's stiffening partly cancels that, DHGC is alpha = 1 on this smooth "
+                   "motion (cases/cantilever_plate_2d.yaml header, parsph.solid.stabilisation)")
+def test_case2_dhgc_period_error_below_constant_alpha_5(runs):
+    """VALIDATION.md: DHGC's period error smaller than constant alpha = 5's (which over-stiffens)."""
+    err = {}
+    for tier in ("case2/cantilever_H10", "case2/cantilever_H10_alpha5"):
+        row = _report(runs(tier))["period within 3 % of 0.2541 s"]
+        err[tier] = abs(row["value"] / row["target"] - 1.0)
+    assert err["case2/cantilever_H10"] < err["case2/cantilever_H10_alpha5"], err
 
 
 @pytest.mark.validation
