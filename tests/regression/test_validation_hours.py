@@ -118,9 +118,15 @@ def _runner(base: Path, ranks: int, threads: int):
     def run(tier: str) -> Path:
         case, sets = FULL_TIERS[tier]
         out = base / tier
+        made_by = out.parent / f"{out.name}.tier.json"  # what made the run (absent for a job's run)
+        what = {"case": case, "sets": sets}
         if _finished(out):
+            if made_by.is_file() and json.loads(made_by.read_text()) != what:
+                pytest.fail(f"{tier}: {out} was made as {made_by.read_text()}, the tier is now {what}: delete "
+                            "the folder to rerun it")
             return out
         out.parent.mkdir(parents=True, exist_ok=True)
+        made_by.write_text(json.dumps(what))
         cmd = [sys.executable, "-m", "parsph", "run", str(CASES / case), "--out", str(out), "--restart", "auto",
                "--threads", str(threads)]
         for s in sets:
@@ -152,7 +158,8 @@ def runs(tmp_path_factory):
 def test_the_runner_continues_and_reuses_runs(tmp_path, monkeypatch):
     """The harness itself, on the smoke case (seconds): a run stopped by time.max_steps fails the
     test naming exit 75 and its log; run again without the limit it continues from its checkpoint
-    (--restart auto) to the end; once finished it is reused, not run again; then judged."""
+    (--restart auto) to the end; once finished it is reused, not run again, unless the tier's
+    sets changed (then a clear failure); then judged."""
     crit = "report.criteria=[{name: bounded, kind: max_speed, limit: 100.0}]"
     monkeypatch.setitem(FULL_TIERS, "t/smoke", ("smoke_2d.yaml", ["time.end=0.004", "time.max_steps=3", crit]))
     run = _runner(tmp_path, 1, 1)
@@ -165,6 +172,10 @@ def test_the_runner_continues_and_reuses_runs(tmp_path, monkeypatch):
     assert _finished(out) and "restarting from" in log.read_text()
     stamp = (out / "status.json").stat().st_mtime_ns
     assert run("t/smoke") == out and (out / "status.json").stat().st_mtime_ns == stamp  # reused
+    monkeypatch.setitem(FULL_TIERS, "t/smoke", ("smoke_2d.yaml", ["time.end=0.005", crit]))
+    with pytest.raises(pytest.fail.Exception, match="delete the folder to rerun it"):
+        run("t/smoke")  # the tier changed: not reused
+    monkeypatch.setitem(FULL_TIERS, "t/smoke", ("smoke_2d.yaml", ["time.end=0.004", crit]))
     assert _all_pass(out)["bounded"]["passed"]  # its criteria are judged
 
 
