@@ -67,11 +67,13 @@
 #   +9.29 / +8.95 % (the column's slow oscillation); drift over the last 0.1 s 0.60 % (passes);
 #   mean F_y over t >= 0.5 s -19 618 N/m, -0.008 % of the water's weight (passes 2 %); closest
 #   fluid 1.00 dp; fluid mass exact.
-#   10 across (the full tier) with mirror, partial (2026-12-24, 1 rank x 2 threads, stopped by
-#   --max-wall at t = 0.23 s of 1.0, beside other work): mean deflection over 0.1..0.2 s
-#   -7.169e-5 m, +4.65 % (the face run's same window: +5.31 %), over 0.1..0.226 s +4.73 %; mean F_y
-#   -0.00 %; closest fluid 1.00 dp. The criterion's window (0.5..1.0 s) is not reached: expected
-#   near the static alpha-1 value, +4.47 %, inside the 5 % bar by ~0.3-0.5 points; not yet shown.
+#   10 across (the full tier) with mirror, 1 s (2026-12-24; 100 800 particles, 53 500 fluid steps, 1 rank x
+#   1-2 threads over two sessions, stopped 4 times and continued with --restart auto): mean deflection
+#   over 0.5..1.0 s -7.1726e-5 m, **+4.71 %: PASSES the 5 % bar** (face: +5.26 %, failed);
+#   static plate at alpha 1 +4.47 %; range -7.36e-5 .. -6.96e-5 m; 0.1-s windows from 0.1 s
+#   +4.65 / +4.40 / +4.75 / +5.06 / +4.68 / +4.38 / +4.72 / +5.03 / +4.74 %; drift over the last 0.1 s 0.81 % (passes 2 %);
+#   mean F_y over t >= 0.5 s -0.004 % of the water's weight (passes 2 %); closest fluid 1.00 dp;
+#   fluid mass exact.
 case:
   name: hydrostatic_plate_2d
   description: water column at rest on a clamped aluminium plate

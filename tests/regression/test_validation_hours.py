@@ -275,8 +275,8 @@ def test_case3_refinement(runs):
 @pytest.mark.validation
 @pytest.mark.timeout(0)
 def test_case4_hydrostatic_plate(runs, across):
-    """Measured here with the mirror clamp: 5 across +8.97 % (10 % bar), drift 0.60 %; 10 across
-    see the case file's header."""
+    """Measured here with the mirror clamp, 1 s: 5 across +8.97 % (10 % bar), drift 0.60 %; 10
+    across +4.71 % (5 % bar), drift 0.81 %."""
     _all_pass(runs(f"case4/hydrostatic_plate_{across}"))
 
 
