@@ -1754,29 +1754,33 @@ def _extrema(t: np.ndarray, dd: np.ndarray, quantity: str, cycles) -> list[tuple
 
 
 @criterion("refinement_agreement", other=(_REQUIRED, _string), column=(_REQUIRED, _string),
-           quantity=(_REQUIRED, _choice("first_peak", "extrema")), cycles=(None, _optional_cycles),
-           tolerance=(_REQUIRED, _nonneg), command=(None, _optional_string),
+           quantity=(_REQUIRED, _choice("first_peak", "extrema", "mean")), cycles=(None, _optional_cycles),
+           window=(None, _optional_time_window), tolerance=(_REQUIRED, _nonneg), command=(None, _optional_string),
            validate=lambda p: _check_quantity(p))
 def refinement_agreement(run: Run, p: dict, *, series: bool = False) -> Result:
-    """Extrema of a displacement agree between this run and another (e.g. a refined) run.
+    """A displacement agrees between this run and another one (a refined run, or the same case
+    with another setting, e.g. without sub-cycling).
 
-    In each run ``d = q - q(first row)`` is split at its zero crossings into excursions as in
-    oscillation_amplitude (hysteresis 1 % of max |d|). ``quantity: first_peak``: the extremum of
-    the first excursion (its |d| is what oscillation_amplitude measures); ``quantity: extrema``:
-    the extrema of cycles ``cycles = [a, b]`` (cycle c = excursions 2c - 1 and 2c, counted from
-    1; e.g. [2, 4] compares 6 extrema), paired one by one. The extrema are compared signed, so
-    opposite directions do not agree. Value: the largest relative difference
-    ``|d_this - d_other| / |d_other|``. Target ``tolerance``. Passed if ``value <= tolerance``.
-    A missing other run (or one without diagnostics.csv, or one that failed), or a series that
-    does not hold the extrema complete, fails with an explanation (the other-run message names
-    ``command`` when given), not an error.
+    In each run ``d = q - q(first row)``. ``quantity: first_peak`` and ``extrema``: d is split at
+    its zero crossings into excursions as in oscillation_amplitude (hysteresis 1 % of max |d|);
+    first_peak is the extremum of the first excursion (its |d| is what oscillation_amplitude
+    measures), extrema are those of cycles ``cycles = [a, b]`` (cycle c = excursions 2c - 1 and
+    2c, counted from 1; e.g. [2, 4] compares 6 extrema), paired one by one. ``quantity: mean``:
+    the time-weighted mean of d over ``window`` (as time_average; an open end is this run's last
+    row, and the other run is measured over the same times), e.g. a static deflection. The
+    values are compared signed, so opposite directions do not agree. Value: the largest relative
+    difference ``|d_this - d_other| / |d_other|``. Target ``tolerance``. Passed if ``value <=
+    tolerance``. A missing other run (or one without diagnostics.csv, or one that failed), or a
+    series that does not hold the extrema complete or does not cover the window, fails with an
+    explanation (the other-run message names ``command`` when given), not an error.
 
     Parameters:
       other      the other run directory (required): absolute, or relative to this run's
                  directory (e.g. ../rolling_tank_2d_fine)
       column     diagnostics column (required), e.g. tip_x
-      quantity   first_peak or extrema (required)
+      quantity   first_peak, extrema or mean (required)
       cycles     [first, last] cycle numbers, from 1 (required with extrema only), e.g. [2, 4]
+      window     [t0, t1] or [t0] [s] (required with mean only)
       tolerance  largest relative difference, e.g. 0.10 (required)
       command    optional: the command that makes the other run, quoted when it is missing
     Series (plot): d of both runs against time and the extrema compared.
@@ -1804,25 +1808,36 @@ def refinement_agreement(run: Run, p: dict, *, series: bool = False) -> Result:
         d2 = q2 - q2[0]
         if s is not None:
             s.lines.append(Line(f"other run ({shown.name})", t2, d2))
+        window = None
+        if p["quantity"] == "mean":  # an open end is this run's last row, for both runs
+            window = [p["window"][0], float(t[-1]) if p["window"][1] is None else p["window"][1]]
         try:
-            mine = _extrema(t, dd, p["quantity"], p["cycles"])
+            mine = _compared(run, t, dd, p, window)
         except _Unmeasured as exc:
             raise _Unmeasured(f"this run ({run.path.name}): d = {col} - {col}(t0): {exc}") from None
         try:
-            theirs = _extrema(t2, d2, p["quantity"], p["cycles"])
+            theirs = _compared(other, t2, d2, p, window)
         except _Unmeasured as exc:
             raise _Unmeasured(f"other run {shown}: d = {col} - {col}(t0): {exc}") from None
     except _Unmeasured as exc:
         return Result(None, tol, False, str(exc), s)
     rels, parts = [], []
     for (name, a, ta), (_, b, tb) in zip(mine, theirs):
-        r = abs(a - b) / abs(b)
+        if b == 0.0:  # a mean can be exactly zero (extrema are not)
+            r = 0.0 if a == b else math.inf
+            rel = "no relative difference" if a == b else "the other run's is 0"
+        else:
+            r = abs(a - b) / abs(b)
+            rel = _pct((a - b) / abs(b))
         rels.append(r)
-        parts.append(f"{name}: {a:.6g} at t = {ta:.4g} s vs {b:.6g} at t = {tb:.4g} s ({_pct((a - b) / abs(b))})")
+        at = ("", "") if p["quantity"] == "mean" else (f" at t = {ta:.4g} s", f" at t = {tb:.4g} s")
+        parts.append(f"{name}: {a:.6g}{at[0]} vs {b:.6g}{at[1]} ({rel})")
     if s is not None:
-        s.lines.append(Line("extrema, this run", np.array([x[2] for x in mine]), np.array([x[1] for x in mine]), "points"))
-        s.lines.append(Line("extrema, other run", np.array([x[2] for x in theirs]), np.array([x[1] for x in theirs]),
+        what = "mean (at the window's middle)" if p["quantity"] == "mean" else "extrema"
+        s.lines.append(Line(f"{what}, this run", np.array([x[2] for x in mine]), np.array([x[1] for x in mine]),
                             "points"))
+        s.lines.append(Line(f"{what}, other run", np.array([x[2] for x in theirs]),
+                            np.array([x[1] for x in theirs]), "points"))
     value = float(max(rels))
     passed = bool(value <= tol)
     detail = (f"d = {col} - {col}(t0), this run ({run.path.name}) vs other run ({shown}): " + "; ".join(parts)
@@ -1830,11 +1845,26 @@ def refinement_agreement(run: Run, p: dict, *, series: bool = False) -> Result:
     return Result(value, tol, passed, detail, s)
 
 
+def _compared(run: Run, t, d, p: dict, window) -> list:
+    """``[(label, signed d, time)]`` that refinement_agreement pairs: the extrema, or the mean over
+    ``window`` (labelled with the window's mid time)."""
+    if p["quantity"] != "mean":
+        return _extrema(t, d, p["quantity"], p["cycles"])
+    value, where = _statistic(run, t, d, window, "mean")
+    if not math.isfinite(value):
+        raise _Unmeasured(f"non-finite in {where}")
+    return [(f"mean over {where}", value, 0.5 * (window[0] + window[1]))]
+
+
 def _check_quantity(p: dict):
     if p["quantity"] == "extrema" and p["cycles"] is None:
         raise ValueError("quantity extrema needs the parameter 'cycles' ([first, last], e.g. [2, 4])")
-    if p["quantity"] == "first_peak" and p["cycles"] is not None:
-        raise ValueError("cycles is used with quantity extrema only (quantity is first_peak)")
+    if p["quantity"] != "extrema" and p["cycles"] is not None:
+        raise ValueError(f"cycles is used with quantity extrema only (quantity is {p['quantity']})")
+    if p["quantity"] == "mean" and p["window"] is None:
+        raise ValueError("quantity mean needs the parameter 'window' ([t0, t1] or [t0], e.g. [0.5])")
+    if p["quantity"] != "mean" and p["window"] is not None:
+        raise ValueError(f"window is used with quantity mean only (quantity is {p['quantity']})")
 
 
 def _statistic(run: Run, t: np.ndarray, q: np.ndarray, window, statistic: str) -> tuple[float, str]:

@@ -463,6 +463,29 @@ def test_refinement_extrema_of_cycles(tmp_path):
     assert not r.passed and r.value is None and "this run" in r.detail and "run longer" in r.detail
 
 
+def test_agreement_of_the_mean_over_a_window(tmp_path):
+    """quantity mean: the time-weighted mean of d = q - q(t0) over the window in both runs (case
+    4's sub-cycled against single-rate deflection); an open end is this run's last row."""
+    t = np.linspace(0.0, 0.2, 401)
+    ring = np.exp(-t / 0.02) * np.cos(2 * np.pi * 50 * t)
+    _other(tmp_path, {"time": t, "mid_y": 0.5 + W_MID * (1 - ring)}, name="single")  # mean d ~ W_MID after 0.1 s
+    crit = {"name": "sub", "kind": "refinement_agreement", "other": "../single", "column": "mid_y",
+            "quantity": "mean", "window": [0.1], "tolerance": 0.01}
+    r = _one(tmp_path, crit, {"time": t, "mid_y": 0.5 + 1.005 * W_MID * (1 - ring)})
+    assert r.passed and r.value == pytest.approx(0.005, rel=1e-6), r.detail
+    assert "mean over t = 0.1..0.2 s" in r.detail and "(-0.50 %)" in r.detail and " at t = " not in r.detail
+    r = _one(tmp_path, crit, {"time": t, "mid_y": 0.5 + 0.98 * W_MID * (1 - ring)}, name="off")
+    assert not r.passed and r.value == pytest.approx(0.02, rel=1e-6)
+    # the ringing before 0.1 s is outside the window: a different start-up does not count
+    other_start = np.where(t > 0.1, ring, np.exp(-t / 0.01) * np.cos(2 * np.pi * 80 * t))
+    r = _one(tmp_path, crit, {"time": t, "mid_y": 0.5 + W_MID * (1 - other_start)}, name="start")
+    assert r.passed and r.value < 1e-3, r.detail
+    # the other run ends before this one's window end: not covered, a failure that says so
+    _other(tmp_path, {"time": t[:300], "mid_y": 0.5 + W_MID * (1 - ring[:300])}, name="short")
+    r = _one(tmp_path, dict(crit, other="../short"), {"time": t, "mid_y": 0.5 + W_MID * (1 - ring)}, name="vsshort")
+    assert not r.passed and r.value is None and "other run" in r.detail and "window end" in r.detail
+
+
 def test_refinement_missing_other_run_fails_with_the_command(tmp_path, capsys):
     cmd = "parsph run cases/rolling_tank_2d.yaml --out out/rolling_tank_2d_fine --set dp=0.001"
     run = _run(tmp_path, dict(REF, other="../fine", command=cmd), _osc([0.02, 0.018]))
@@ -550,6 +573,10 @@ def test_invalid_fsi_parameters_are_listed():
             "tolerance": 0.1},
            {"name": "j", "kind": "refinement_agreement", "other": "../o", "column": "tip_x", "quantity": "mean",
             "tolerance": 0.1},
+           {"name": "j2", "kind": "refinement_agreement", "other": "../o", "column": "tip_x", "quantity": "median",
+            "tolerance": 0.1},
+           {"name": "j3", "kind": "refinement_agreement", "other": "../o", "column": "tip_x",
+            "quantity": "first_peak", "window": [0.5], "tolerance": 0.1},
            {"name": "k", "kind": "refinement_agreement", "other": "../o", "column": "tip_x",
             "quantity": "first_peak", "cycles": [2, 4], "tolerance": 0.1},
            {"name": "l", "kind": "refinement_agreement", "other": "../o", "column": "tip_x", "quantity": "extrema",
@@ -572,8 +599,10 @@ def test_invalid_fsi_parameters_are_listed():
     assert "'g'): sign: expected +1 (positive) or -1 (negative)" in msg
     assert "'h'): missing parameter 'limit'" in msg
     assert "'i'): quantity extrema needs the parameter 'cycles'" in msg
-    assert "'j'): quantity: expected one of first_peak, extrema" in msg
-    assert "'k'): cycles is used with quantity extrema only" in msg
+    assert "'j'): quantity mean needs the parameter 'window'" in msg
+    assert "'j2'): quantity: expected one of first_peak, extrema, mean" in msg
+    assert "'j3'): window is used with quantity mean only (quantity is first_peak)" in msg
+    assert "'k'): cycles is used with quantity extrema only (quantity is first_peak)" in msg
     assert "'l'): cycles: expected [first, last] with first <= last" in msg
     assert "'m'): statistic: expected one of mean, rms" in msg
     assert "'n'): displacement: expected true or false" in msg and "unknown parameter 'windw'" in msg
