@@ -18,6 +18,22 @@ def run_parsph(*args) -> int:
     return main([str(a) for a in args])
 
 
+def report(out) -> dict:
+    """The run's report (parsph-post's build_report, as report.json holds it); a report error
+    fails the test."""
+    from parsph_post.reader import Run
+    from parsph_post.report import build_report
+
+    rep, errors = build_report(Run(str(out)))
+    assert not errors, errors
+    return rep
+
+
+def criteria(out) -> dict:
+    """The run's report rows by criterion name."""
+    return {c["name"]: c for c in report(out)["criteria"]}
+
+
 def read_set(path, set_name="fluid"):
     from parsph.io.writer import read_state
 

@@ -37,9 +37,9 @@ def configured_criteria(run: Run) -> list[dict]:
     particles = run.config.get("particles")
     dp = particles.get("dp") if isinstance(particles, dict) else None
     try:
-        dp = None if dp is None else float(dp)
-    except (TypeError, ValueError):
-        dp = None
+        dp = None if dp is None else crit._number(dp)  # the criteria's own reading of a number
+    except ValueError:
+        dp = None  # not a spacing: by_dp entries then apply to no run (parsph itself rejects such a dp)
     return crit.check_criteria(entries, dp=dp)
 
 

@@ -13,11 +13,9 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import CASES, newest, run_parsph
+from conftest import CASES, criteria, newest, run_parsph
 from parsph.io.writer import read_state
 from parsph.particles.fields import STATE_FIELDS
-from parsph_post.reader import Run
-from parsph_post.report import build_report
 
 TANK = CASES / "hydrostatic_tank_3d.yaml"
 CANTILEVER = CASES / "cantilever_plate_3d.yaml"
@@ -29,12 +27,6 @@ DAM_CI = ["--set", "particles.dp=0.02", "--set", "walls.boxes[0].hi=[0.28,0.2,0.
           "--set", "structures[0].lo=[0.56,0.0,-0.04]", "--set", "structures[0].clamps[0].lo=[0.54,-0.01,-0.05]",
           "--set", "structures[0].material.E=12000", "--set", "structures[0].material.rho0=116.154",
           "--set", "output.probes[0].point=[0.58,0.1,0.09]"]
-
-
-def criteria(out):
-    report, errors = build_report(Run(str(out)))
-    assert not errors, errors
-    return {c["name"]: c for c in report["criteria"]}
 
 
 def rows(out):

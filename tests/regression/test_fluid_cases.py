@@ -2,15 +2,8 @@
 import numpy as np
 import pytest
 
-from conftest import CASES, run_parsph
+from conftest import CASES, criteria, run_parsph
 from parsph_post.reader import Run
-from parsph_post.report import build_report
-
-
-def criteria(out):
-    report, errors = build_report(Run(str(out)))
-    assert not errors, errors
-    return {c["name"]: c for c in report["criteria"]}
 
 
 def test_hydrostatic_tank_ci_tier(tmp_path):

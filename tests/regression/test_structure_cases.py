@@ -1,15 +1,7 @@
 """CI tier of structure cases 1 and 2 against their VALIDATION.md criteria (via parsph-post)."""
 import pytest
 
-from conftest import CASES, run_parsph
-from parsph_post.reader import Run
-from parsph_post.report import build_report
-
-
-def criteria(out):
-    report, errors = build_report(Run(str(out)))
-    assert not errors, errors
-    return {c["name"]: c for c in report["criteria"]}
+from conftest import CASES, criteria, run_parsph
 
 
 def test_spinning_square_ci_tier(tmp_path):

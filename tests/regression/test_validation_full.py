@@ -1,17 +1,9 @@
 """Full tier of the fluid validation cases (slow: ~5 min here). Run with `bash scripts/test.sh -m slow`."""
 import pytest
 
-from conftest import CASES, run_parsph
-from parsph_post.reader import Run
-from parsph_post.report import build_report
+from conftest import CASES, criteria, run_parsph
 
 pytestmark = pytest.mark.slow
-
-
-def criteria(out):
-    report, errors = build_report(Run(str(out)))
-    assert not errors, errors
-    return {c["name"]: c for c in report["criteria"]}
 
 
 def test_hydrostatic_tank_full_tier(tmp_path):

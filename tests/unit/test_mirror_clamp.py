@@ -17,8 +17,8 @@ from parsph.config import ConfigError, load_case
 from parsph.config.schema import Case
 from parsph.io.writer import read_state
 from parsph.particles import generate
-from parsph.particles.fields import SOLID
 from parsph.simulation import Simulation
+from parsph.solid.linearise import simulation_rates
 
 sys.path.insert(0, str(REPO / "cases" / "reference"))
 import hydrostatic_plate_static as hps  # noqa: E402  (case 4's plate, load and Q9 continuum)
@@ -49,12 +49,6 @@ def plate(tmp_path, hdp, clamp, g=0.0, name="p"):
     path = tmp_path / f"{name}.yaml"
     path.write_text(PLATE.format(dp=hps.T / hdp, clamp=clamp, g=g))
     return Simulation(load_case(path, Case), str(tmp_path / name))
-
-
-def solid_rows(sim):
-    s = sim.store
-    rows = np.flatnonzero(s.ptype[: s.n_owned] == SOLID)
-    return rows[np.argsort(s.gid[rows])]
 
 
 def test_images_are_the_free_lattice_reflected_across_the_faces():
@@ -109,21 +103,13 @@ def test_images_follow_the_free_part(tmp_path):
     assert moved > 0
 
 
-def _accel(sim, rows, xf):
-    s = sim.store
-    s.x[rows] = xf
-    sim.structure_rates()
-    return s.a[rows].copy()
-
-
 def test_mirror_forces_are_minus_the_energy_gradient(tmp_path):
     """m a = -dU/dx for U = sum over the free particles of V0 psi(F), F seeing the images: the
     directional derivative of U along a random displacement equals -sum m a . d (central
     differences about a bent state). Checks the image transfer m_m a_m -= m_g a_g."""
     sim = plate(tmp_path, 4, "mirror")
     s = sim.store
-    rows = solid_rows(sim)
-    free = rows[s.fixed[rows] == 0]
+    free, accel = simulation_rates(sim)  # the free rows in gid order, the solver's a(x) of them
     X = s.X[free].copy()
     rng = np.random.default_rng(3)
     bend = np.zeros_like(X)
@@ -137,7 +123,7 @@ def test_mirror_forces_are_minus_the_energy_gradient(tmp_path):
         return sim.bodies.energies(s)["strain"]
 
     x0 = X + bend
-    a = _accel(sim, free, x0)
+    a = accel(x0)
     eps = 1e-8  # the truncation error is ~3e-5 at 1e-6 (random d excites the stiffest modes), 3e-9 here
     dU = (energy(x0 + eps * d) - energy(x0 - eps * d)) / (2 * eps)
     work = -float((s.m[free, None] * a * d).sum())
@@ -147,7 +133,7 @@ def test_mirror_forces_are_minus_the_energy_gradient(tmp_path):
     # P_g = 0) is not the gradient: the test can tell
     sim.bodies.list[0].mir_m = sim.bodies.list[0].mir_m[:0]
     sim.bodies.list[0].mir_g = sim.bodies.list[0].mir_g[:0]
-    a_wrong = _accel(sim, free, x0)
+    a_wrong = accel(x0)
     wrong = -float((s.m[free, None] * a_wrong * d).sum())
     assert abs(wrong / dU - 1) > 1e-3, wrong / dU - 1
 
@@ -177,8 +163,7 @@ def test_mirror_forces_are_minus_the_energy_gradient_3d(tmp_path):
                       "structures[0].riemann=false"])
     sim = Simulation(case, str(tmp_path / "c3"))
     s = sim.store
-    rows = solid_rows(sim)
-    free = rows[s.fixed[rows] == 0]
+    free, accel = simulation_rates(sim)
     X = s.X[free].copy()
     assert sim.bodies.list[0].mir_g.size > 0
     rng = np.random.default_rng(5)
@@ -191,7 +176,7 @@ def test_mirror_forces_are_minus_the_energy_gradient_3d(tmp_path):
         sim.structure_rates()
         return sim.bodies.energies(s)["strain"]
 
-    a = _accel(sim, free, x0)
+    a = accel(x0)
     eps = 1e-9
     dU = (energy(x0 + eps * d) - energy(x0 - eps * d)) / (2 * eps)
     work = -float((s.m[free, None] * a * d).sum())
