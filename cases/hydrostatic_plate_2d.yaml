@@ -47,7 +47,15 @@
 #             (the static SPH plate at alpha = 1: +5.09 %, above): the clamp, first order in dp.
 #             Rerun 2026-12-23: the static plate at alpha = 1 gives -7.2099e-5 m, the FSI run's mean
 #             -7.2103e-5 m within 0.006 %: the coupling adds nothing measurable to the miss.
-#        single-rate comparison: --set fsi.subcycling=false
+#        single-rate comparison: --set fsi.subcycling=false (one common step, the plate's: 8.06e-7 s
+#             against the sub-cycled fluid step of 2.95e-5 s). At 4 across, 0.2 s (2026-12-24, the
+#             mirror clamp; 248 128 steps, 1 h 41 min on 1 rank x 2 threads against 6 773 steps, 9 min at
+#             1 thread for the sub-cycled run): mean deflection over t >= 0.1 s -7.67967e-5 m single-rate,
+#             -7.67969e-5 m sub-cycled: **sub-cycling changes w_mid by 0.0002 % (VALIDATION.md: < 1 %)**;
+#             mean F_y over t >= 0.1 s -19 591.26 / -19 591.33 N/m; closest fluid 0.01246 m both; the
+#             start-up's first swing -1.2913e-4 / -1.3055e-4 m (1.1 %; the largest difference of the
+#             histories, 2.9e-6 m at t = 5 ms, shrinks to 0.15 % of w_mid after 0.1 s). Judged by
+#             tests/regression/test_validation_hours.py (-m validation); 10 across would take days here.
 # Clamp: clamp_nodes: mirror since 2026-12-23 (parsph.solid.bodies: fill's lattice, the clamped
 #   particles within 4h of x = 0 and L moved as the odd image of the free plate, variational).
 #   The static plate (hydrostatic_plate_static.py --clamp mirror) against the thin plate at alpha 0

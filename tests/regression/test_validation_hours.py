@@ -15,9 +15,10 @@ and only judged here: ``python tests/regression/test_validation_hours.py DIR`` p
 What VALIDATION.md asks beyond a case file's own criteria is checked here: the H/dp = 20 period
 error below the H/dp = 10 one and DHGC's below constant alpha = 5's (case 2), the refinement
 agreements of cases 3 and 5, the divergence ratio of case 5 against its run without VEM + HPDC.
-Known misses are ``xfail(strict=True)`` with the measured value, as in the CI tier. Not here: case 4's
-single-rate comparison (sub-cycling changes w_mid by < 1 %): the plate's step for the fluid
-makes it ~100x the sub-cycled run's cost, days at 10 across.
+Known misses are ``xfail(strict=True)`` with the measured value, as in the CI tier. Case 4's
+single-rate comparison (sub-cycling changes w_mid by < 1 %) runs at the CI tier's resolution (4
+across, 0.2 s): one common step (the plate's) takes 37x the sub-cycled run's steps, 1 h 41 min here
+at 4 across (measured 2026-12-24: w_mid changes by 0.0002 %), days at 10 across.
 """
 from __future__ import annotations
 
@@ -32,7 +33,7 @@ import pytest
 
 if __name__ == "__main__":  # run as a script: conftest lives in tests/
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from conftest import CASES, REPO  # noqa: E402
+from conftest import CASES, REPO, report  # noqa: E402
 
 # tier: (case file, --set list). Runs that criteria compare share a parent folder, named as the
 # criteria's ``other`` paths expect (case 1: ../spinning_square_2d_original).
@@ -58,6 +59,11 @@ FULL_TIERS = {
                                    ["particles.dp=0.005", "time.end=1.0", "report.criteria[0].window=[0.5]"]),
     "case4/hydrostatic_plate_5": ("hydrostatic_plate_2d.yaml",
                                   ["particles.dp=0.01", "time.end=1.0", "report.criteria[0].window=[0.5]"]),
+    # case 4's sub-cycling against one common step, at 4 across (the file as is, 0.2 s); the single-rate
+    # run takes ~37x more steps, so its diagnostics rows are thinned to the sub-cycled run's spacing
+    "case4/hydrostatic_plate_4": ("hydrostatic_plate_2d.yaml", []),
+    "case4/hydrostatic_plate_4_single_rate": ("hydrostatic_plate_2d.yaml",
+                                              ["fsi.subcycling=false", "output.diagnostics_every=400"]),
     # case 5: dp = 0.002 (the file, 1 s), dp = 0.001 (refinement), and without VEM + HPDC
     "case5/dam_break_plate": ("dam_break_elastic_plate_2d.yaml", []),
     "case5/dam_break_plate_fine": ("dam_break_elastic_plate_2d.yaml", ["particles.dp=0.001"]),
@@ -180,13 +186,11 @@ def test_the_runner_continues_and_reuses_runs(tmp_path, monkeypatch):
 
 
 def _report(out: Path) -> dict:
-    from parsph_post.reader import Run
-    from parsph_post.report import build_report
-
-    report, errors = build_report(Run(str(out)))
-    assert not errors, errors
-    (out / "report.json").write_text(json.dumps(report, indent=1))
-    return {c["name"]: c for c in report["criteria"]}
+    """The run's report rows by name, also written to its report.json (for whoever reads the
+    validation folder afterwards)."""
+    rep = report(out)
+    (out / "report.json").write_text(json.dumps(rep, indent=1))
+    return {c["name"]: c for c in rep["criteria"]}
 
 
 def _all_pass(out: Path):
@@ -278,6 +282,20 @@ def test_case4_hydrostatic_plate(runs, across):
     """Measured here with the mirror clamp, 1 s: 5 across +8.97 % (10 % bar), drift 0.60 %; 10
     across +4.71 % (5 % bar), drift 0.81 %."""
     _all_pass(runs(f"case4/hydrostatic_plate_{across}"))
+
+
+@pytest.mark.validation
+@pytest.mark.timeout(0)
+def test_case4_subcycling_changes_the_deflection_below_1_percent(runs):
+    """VALIDATION.md: sub-cycling the plate changes w_mid by < 1 %: the mean mid-span deflection
+    over t >= 0.1 s (the window of the case's criterion) of the sub-cycled run against the run with
+    one common step, at 4 across. Measured 2026-12-24: -7.67969e-5 m sub-cycled, -7.67967e-5 m
+    single-rate (0.0002 %)."""
+    sub = runs("case4/hydrostatic_plate_4")
+    single = runs("case4/hydrostatic_plate_4_single_rate")
+    r = _extra(sub, {"name": "sub-cycling", "kind": "refinement_agreement", "other": str(single),
+                     "column": "mid_y", "quantity": "mean", "window": [0.1], "tolerance": 0.01})
+    assert r.passed, r.detail
 
 
 @pytest.mark.validation
