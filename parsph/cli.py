@@ -202,15 +202,24 @@ def cmd_run(args, comm) -> int:
 
 
 def _record_failure(args, rank: int, message: str) -> None:
-    """The failing rank marks the run failed in DIR/status.json (jobs/chain.sh stops on it)."""
+    """The failing rank marks the run failed in DIR/status.json (jobs/chain.sh stops on it),
+    keeping the step and time the running run last wrote there (its newest output)."""
     import json
 
     out = getattr(args, "out_resolved", None)
     if not out or not os.path.isdir(out):
         return
+    status = {"state": "failed", "exit_code": 1}
+    try:
+        with open(os.path.join(out, "status.json")) as f:
+            last = json.load(f)
+        status.update({k: last[k] for k in ("step", "time") if k in last})
+    except (OSError, ValueError, TypeError):
+        pass
+    status["message"] = f"rank {rank}: {message}"
     try:
         with open(os.path.join(out, "status.json.tmp"), "w") as f:
-            json.dump({"state": "failed", "exit_code": 1, "message": f"rank {rank}: {message}"}, f)
+            json.dump(status, f)
         os.replace(os.path.join(out, "status.json.tmp"), os.path.join(out, "status.json"))
     except OSError:
         pass

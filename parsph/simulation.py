@@ -644,6 +644,21 @@ class Simulation:
             json.dump({"state": state, "exit_code": code, "step": self.step, "time": self.t, "message": message}, f)
         os.replace(tmp, os.path.join(self.out, layout.STATUS_FILE))
 
+    def _note_progress(self) -> None:
+        """status.json's step and time follow the newest output (snapshot or checkpoint) while the
+        run goes, so a run killed without a word shows where its outputs end. Not over a state
+        other than running: a failing rank records its failure there itself (cli._record_failure)
+        while the others may still be finishing an output."""
+        if self.comm.rank != 0:
+            return
+        try:
+            with open(os.path.join(self.out, layout.STATUS_FILE)) as f:
+                state = json.load(f).get("state")
+        except (OSError, ValueError, AttributeError):
+            state = None
+        if state == "running":
+            self.write_status("running", -1)
+
     # ------------------------------------------------------------------ physics
     def build_neighbours(self, from_checkpoint: bool = False) -> None:
         """Rebalance if needed, migrate, reorder, exchange ghosts, build the neighbour list.
@@ -1230,6 +1245,7 @@ class Simulation:
                 diag.write(step, self.t, self.dt, self.diagnostics(), self.bodies.n_fallback)
             if self.t >= self.next_snapshot_time - eps_t:
                 self.write_snapshot()
+                self._note_progress()
             now = time.perf_counter()
             stop = self._stop_signal is not None
             if step % 20 == 0:
@@ -1243,6 +1259,7 @@ class Simulation:
             due = comm.any(due or (comm.rank == 0 and now - last_ckpt > c.output.checkpoint_every_wall))
             if due:
                 self.write_checkpoint()
+                self._note_progress()
                 last_ckpt = time.perf_counter()
             progress.update(self.t, step, self.dt)
         progress.update(self.t, self.step, self.dt, force=True)

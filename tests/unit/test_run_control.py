@@ -1,6 +1,7 @@
 """Restart equivalence (bitwise), determinism, run control, health check."""
 import json
 import os
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -52,6 +53,33 @@ def test_restart_continues_bitwise_identically(tmp_path, smoke_case):
     _, _, lb = read_set(fb[-1])
     assert np.array_equal(la["x"], lb["x"]) and np.array_equal(la["p"], lb["p"])
     assert (full / "diagnostics.csv").read_text() == (part / "diagnostics.csv").read_text()
+
+
+def test_status_follows_the_outputs_of_a_running_run(tmp_path, smoke_case, monkeypatch):
+    """While a run goes, status.json carries the step and time of its newest output (snapshot or
+    checkpoint), so a run killed without a word shows where its outputs end; a run stopped by an
+    internal error is marked failed and keeps them."""
+    from parsph.simulation import Simulation
+
+    seen = []
+    write = Simulation.write_status
+
+    def spy(self, state, code, message=""):
+        write(self, state, code, message)
+        seen.append(json.loads((Path(self.out) / "status.json").read_text()))
+
+    monkeypatch.setattr(Simulation, "write_status", spy)
+    monkeypatch.setenv("PARSPH_FAULT", "0:45")
+    out = tmp_path / "k"
+    assert run_parsph(smoke_case, "--out", out, "--quiet", "--set", "output.snapshot_every=0.001") == 1
+    snaps = sorted((out / "snapshots").glob("*.h5"))
+    attrs = [read_set(p)[0] for p in snaps]  # a snapshot's attributes carry its step and time
+    running = [(st["step"], st["time"]) for st in seen if st["state"] == "running"]
+    assert running[0] == (0, 0.0) and len(snaps) > 3
+    assert running[1:] == [(int(a["step"]), float(a["time"])) for a in attrs[1:]]  # one per snapshot
+    st = json.loads((out / "status.json").read_text())
+    assert st["state"] == "failed" and "fault injected by PARSPH_FAULT on rank 0 at step 45" in st["message"]
+    assert (st["step"], st["time"]) == running[-1] and st["step"] < 45
 
 
 def test_restart_auto_without_checkpoint_starts_fresh_and_stop_file(tmp_path, smoke_case):
