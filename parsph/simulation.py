@@ -1261,6 +1261,7 @@ class Simulation:
                 self.write_checkpoint()
                 self._note_progress()
                 last_ckpt = time.perf_counter()
+            progress.n = self.n_total  # removed groups (a gate) and removed strays leave the count
             progress.update(self.t, step, self.dt)
         progress.update(self.t, self.step, self.dt, force=True)
         self._log_decomposition()

@@ -82,6 +82,21 @@ def test_status_follows_the_outputs_of_a_running_run(tmp_path, smoke_case, monke
     assert (st["step"], st["time"]) == running[-1] and st["step"] < 45
 
 
+def test_progress_counts_the_particles_left(tmp_path, smoke_case, capsys):
+    """A wall group removed during the run (a gate, motions.until) leaves the progress lines' N."""
+    out = tmp_path / "g"
+    door = ["--set", "walls.boxes=[{name: door, lo: [0.3, 0.0], hi: [0.34, 0.2]}]",
+            "--set", "walls.motions=[{group: door, kind: translation, displacement: ['0', '0'], until: 0.01}]",
+            "--set", "output.progress_every=0", "--set", "time.end=0.02"]
+    assert run_parsph(smoke_case, "--out", out, *door) == 0
+    text = capsys.readouterr()
+    lines = [ln for ln in (text.out + text.err).splitlines() if ln.startswith("t = ") and "  N = " in ln]
+    n = [int(ln.split("  N = ")[1].split()[0]) for ln in lines]
+    (start,) = [ln for ln in (text.out + text.err).splitlines() if ln.startswith("case 'smoke_2d'")]
+    n0 = int(start.split(": 2D, ")[1].split()[0])
+    assert len(n) > 10 and n[0] == n0 and n[-1] == n0 - 2 * 10, (n0, n[0], n[-1])  # the door: 2 x 10 at dp
+
+
 def test_restart_auto_without_checkpoint_starts_fresh_and_stop_file(tmp_path, smoke_case):
     out = tmp_path / "r"
     out.mkdir()
