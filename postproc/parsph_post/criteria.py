@@ -1808,9 +1808,7 @@ def refinement_agreement(run: Run, p: dict, *, series: bool = False) -> Result:
         d2 = q2 - q2[0]
         if s is not None:
             s.lines.append(Line(f"other run ({shown.name})", t2, d2))
-        window = None
-        if p["quantity"] == "mean":  # an open end is this run's last row, for both runs
-            window = [p["window"][0], float(t[-1]) if p["window"][1] is None else p["window"][1]]
+        window = _closed_window(p["window"], t) if p["quantity"] == "mean" else None
         try:
             mine = _compared(run, t, dd, p, window)
         except _Unmeasured as exc:
@@ -1854,6 +1852,13 @@ def _compared(run: Run, t, d, p: dict, window) -> list:
     if not math.isfinite(value):
         raise _Unmeasured(f"non-finite in {where}")
     return [(f"mean over {where}", value, 0.5 * (window[0] + window[1]))]
+
+
+def _closed_window(window, t: np.ndarray) -> list[float]:
+    """``[t0, t1]`` of an optional window whose open ends (or the whole of it) are this run's
+    first and last row times: a comparison with another run measures both over the same times."""
+    t0, t1 = window or (None, None)
+    return [float(t[0]) if t0 is None else t0, float(t[-1]) if t1 is None else t1]
 
 
 def _check_quantity(p: dict):
@@ -1925,10 +1930,7 @@ def ratio_to_run_mean(run: Run, p: dict, *, series: bool = False) -> Result:
             lines.append(Line(f"other run ({shown.name})", t2, q2))
         s = Series(title=f"{col}: this run and {shown.name}", xlabel="time [s]", ylabel=col, lines=lines)
     name = f"{stat} {col}"
-    # an open window end (or no window) is this run's: the other run is measured over the same times
-    window = list(p["window"] or [float(t[0]), None])
-    if window[1] is None:
-        window[1] = float(t[-1])
+    window = _closed_window(p["window"], t)
     try:
         mine_v, where = _statistic(run, t, mine, window, stat)
     except _Unmeasured as exc:
