@@ -7,6 +7,12 @@
 #   lacks kernel support); water's nu = 1e-6 m^2/s cannot damp them within 2 s (max |v| stays at
 #   2.3e-2 m/s with the laminar term at H/dp = 20), so this case uses Monaghan artificial viscosity
 #   alpha = 0.05, as WCSPH hydrostatic tests commonly do. The criteria are about the state at rest.
+# Start: generate.hydrostatic_column (2026-12-24): the hydrostatic density, the column compressed
+#   to match it. Bottom pressure (fit of the criterion, 2 s), 1 thread: H/dp = 25 (dp = 0.04)
+#   +0.010 %, H/dp = 50 (this file) +0.246 %, max |v| 0.99 mm/s; with --set walls.continuity=wall
+#   -0.318 % at H/dp = 50. The lattice start before it (uncompressed, same densities): +0.82 / +1.016 %
+#   (the full tier failed its 1 % bar; with walls.continuity = wall +0.79 %); m = rho dp^2 on the
+#   lattice (consistent volumes, 0.25 % more water): +0.25 / +0.47 %.
 # Tiers: CI   --set particles.dp=0.05   (H/dp = 20, ~15 s here)
 #        full (this file, H/dp = 50, ~3 min here on 2 cores)
 case:

@@ -9,16 +9,20 @@
 # Damping: as in 2D, Monaghan artificial viscosity alpha = 0.05 (water's nu = 1e-6 m^2/s cannot
 #   damp the start-up surface and acoustic modes within 2 s). The criteria are about the state at rest.
 # Gravity: not given, so the default for dim 3: (0, 0, -9.81).
+# Start: generate.hydrostatic_column (since 2026-12-24): the hydrostatic density and the column
+#   compressed to match it (m / rho is each particle's volume). The lattice start before it put the
+#   bottom pressure 0.8-1 % high at every resolution (figures in brackets below).
 # Tiers: CI   --set particles.dp=0.1    (H/dp = 10: 250 fluid + 2 300 wall particles, ~1.5 min here;
-#             measured: bottom pressure +2.01 %, max |v| 5.6e-3 m/s: both miss their bars, no leak)
-#        H/dp = 20 --set particles.dp=0.05 (2 000 fluid + 6 200 wall particles, 13 min here on a
-#             loaded machine; measured: bottom pressure +1.053 % (bar 1 %), max |v| 2.97e-3 m/s, no leak)
-#        full (this file, H/dp = 25: 3 600 fluid + 8 800 wall particles, 5 539 steps, 6.5 min here,
-#             1 thread; measured 2026-12-14: bottom pressure 9 906.95 Pa, +0.988 % (bar 1 %: a
-#             narrow pass), max |v| 2.56e-3 m/s, no leak: all three criteria pass;
-#             test_hydrostatic_tank_3d_full_tier in the slow tier). Since walls.continuity = floors
-#             became the default (2026-12-15): 9 910.20 Pa, +1.021 %, misses the bar narrowly
-#             (xfail); --set walls.continuity=wall gives the 9 906.95 Pa above again (4.5 min))
+#             measured 2026-12-24: bottom pressure +1.19 % [+2.01 %], max |v| 5.5e-3 m/s: both miss
+#             their bars, no leak)
+#        H/dp = 20 --set particles.dp=0.05 (2 000 fluid + 6 200 wall particles, ~2 min on 2 threads;
+#             measured 2026-12-24: bottom pressure +0.351 % [+1.053 %], max |v| 2.92e-3 m/s (bar
+#             3.13e-3), no leak: all three pass; test_hydrostatic_tank_3d_h_dp_20, slow tier)
+#        full (this file, H/dp = 25: 3 600 fluid + 8 800 wall particles, 5 539 steps, ~5 min here on
+#             2 threads; measured 2026-12-24: bottom pressure 9 833.34 Pa, +0.238 % [+1.021 %; +0.988 %
+#             with walls.continuity = wall], fit slope -9 817.0 Pa/m (-rho g = -9 810), max |v|
+#             2.53e-3 m/s, no leak: all three criteria pass; test_hydrostatic_tank_3d_full_tier in
+#             the slow tier)
 #        fine --set particles.dp=0.02 (H/dp = 50, the 2D full tier's resolution: ~66 000 particles,
 #             11 000 steps: hours here)
 case:

@@ -125,7 +125,7 @@ def generate_particles(case) -> tuple[dict, list[tuple[str, str, int, int]]]:
         sl = slice(off, off + b.n)
         if b.ptype == FLUID and k < len(case.fluid_blocks) and case.fluid_blocks[k].hydrostatic:
             fb = case.fluid_blocks[k]
-            data["rho"][sl] = generate.hydrostatic_density(b.x, fb.lo, fb.hi, rho0, c0, case.gravity)
+            data["x"][sl], data["rho"][sl] = generate.hydrostatic_column(b.x, fb.lo, fb.hi, dp, rho0, c0, case.gravity)
         if b.ptype == SOLID:
             s = case.structures[k - n_before_solids]
             generate.init_structure(s, b.x, dp, case.h, {f: data[f][sl] for f in ("X", "V0", "m", "rhos", "v", "fixed", "nref")})

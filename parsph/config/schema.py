@@ -85,7 +85,7 @@ class FluidBlock:
     name: str = param("fluid", help="label of the block")
     lo: tuple[float, ...] = param(required=True, example=(0.0, 0.0), unit="m", help="lower corner")
     hi: tuple[float, ...] = param(required=True, example=(1.0, 1.0), unit="m", help="upper corner")
-    hydrostatic: bool = param(True, help="start with the hydrostatic density profile under gravity")
+    hydrostatic: bool = param(True, help="start at rest under gravity: the hydrostatic density, the column compressed to match it (generate.hydrostatic_column)")
 
 
 @dataclass(frozen=True)

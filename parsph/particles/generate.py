@@ -257,15 +257,46 @@ def tank_walls(lo, hi, dp, layers: int, open_top: bool, up_axis: int) -> np.ndar
     return x[in_tank_walls(x, lo, hi, dp, layers, open_top, up_axis)]
 
 
-def hydrostatic_density(x, lo, hi, rho0, c0, gvec) -> np.ndarray:
-    """Density of a column at rest under gravity with the linear EOS p = c0^2 (rho - rho0):
-    dp/dz = -rho g gives rho = rho0 exp(|g| depth / c0^2), depth = g.(x - x_s)/|g| below the
-    free surface x_s (the block's face opposite to gravity). (rho0 + rho0 g depth / c0^2 would
-    leave an error of order g * depth * g / c0^2 in the balance of pressure and weight.)"""
+def hydrostatic_column(x, lo, hi, dp, rho0, c0, gvec) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and density of a fluid block at rest under gravity, consistent with the particle
+    mass m = rho0 dp^dim and the linear EOS p = c0^2 (rho - rho0).
+
+    A particle of the block's lattice at depth d below the lattice's top face (the face opposite
+    to gravity; d is the Lagrangian depth, the undeformed one) carries the weight of the fluid
+    above it, so
+        p = rho0 |g| d,   rho = rho0 (1 + |g| d / c0^2),
+    and the column is compressed along gravity towards the block's bottom face so that every
+    particle's volume m / rho is the volume its spacing gives: the compressed depth is
+        d_c = (c0^2 / |g|) ln(1 + |g| d / c0^2)   (d d_c / d d = rho0 / rho),
+    measured from the compressed top face; the bottom face stays where it is and the top face
+    sinks by D - D_c (D the block's depth; 2.5 mm for 1 m at c0 = 44 m/s).
+    Why not the lattice with rho from the depth alone (what parsph did up to 2026-12-24, with
+    rho0 exp(|g| depth / c0^2)): the volumes m / rho_j = dp^dim rho0 / rho_j then disagree with
+    the spacing, and the pressure term -sum_j m_j (p_i + p_j) / (rho_i rho_j) grad W_ij, exact for
+    a linear field with consistent volumes, falls short of rho g by 3 p_i / (rho_i c0^2) of it: 2
+    from 2 p_i sum_j (m_j / rho_j) grad W_ij (the volumes grow upwards), 1 from the volumes being
+    rho0 / rho too small (tests/unit/test_fluid_physics.py measures both starts). The column then
+    settled with a pressure gradient that much steeper than rho g (1.5 % at the floor of a 1 m
+    column at c0 = 44 m/s), and the tanks' bottom pressure came out 0.8-1.0 % high at every
+    resolution (2D, H/dp = 25 / 50: +0.82 / +1.02 %; now +0.01 / +0.25 %).
+    Blocks above a structure or wall box are compressed towards their own bottom face all the
+    same (a gap above an obstacle inside the block closes by at most that compression)."""
     g = np.asarray(gvec, float)
-    surf = np.where(g < 0, np.asarray(hi, float), np.asarray(lo, float))
-    gdepth = ((x - surf) * g).sum(axis=1)  # |g| * depth
-    return rho0 * np.exp(gdepth / (c0 * c0))
+    x = np.asarray(x, float)
+    gn = float(np.linalg.norm(g))
+    if gn == 0.0 or x.shape[0] == 0:
+        return x.copy(), np.full(x.shape[0], float(rho0))
+    e = g / gn
+    lo = np.asarray(lo, float)
+    top = lo + lattice_counts(lo, hi, dp) * dp  # the lattice's upper faces (hi rounded to whole layers)
+    surf = np.where(g < 0, top, lo)
+    bottom = np.where(g < 0, lo, top)
+    k = gn / (c0 * c0)
+    d = np.maximum((x - surf) @ e, 0.0)  # Lagrangian depth
+    depth = float((bottom - surf) @ e)
+    dc, depth_c = np.log1p(k * d) / k, np.log1p(k * depth) / k
+    shift = (depth - depth_c) - (d - dc)  # along gravity: 0 at the bottom face, D - D_c at the top
+    return x + shift[:, None] * e, rho0 * (1.0 + k * d)
 
 
 def cantilever_mode_shape(s: np.ndarray, length: float) -> np.ndarray:

@@ -89,7 +89,8 @@ def _perturb(sim) -> None:
     s.v[f, 1] += np.cos(2.3 * g[f])
     moving = (s.ptype == SOLID) & (s.fixed == 0)
     s.v[moving, 0] += 0.05 * np.sin(0.9 * g[moving])
-    s.x[f & (np.abs(s.x[:, 1] - 0.01) < 1e-9), 1] += 0.12  # the bottom row on top: over the cut
+    # the bottom row (y = dp/2, a little less in the compressed hydrostatic start) on top: over the cut
+    s.x[f & (s.x[:, 1] < 0.015), 1] += 0.12
 
 
 def _ghosts(sim) -> dict:

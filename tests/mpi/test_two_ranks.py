@@ -314,7 +314,7 @@ def test_outflow_removal_on_two_ranks_equals_one_rank(tmp_path):
     """health.outflow = remove on 2 ranks (the spilled water leaves on the right rank; every rank
     takes part in the removal's build and counts): the same particles removed, the same final
     state bit for bit and the same n_outflow as on 1 rank."""
-    spill = ["--set", "walls.tanks[0].hi=[0.5, 0.3]", "--set", "fluid_blocks[0].hi=[0.2, 0.3]",
+    spill = ["--set", "walls.tanks[0].hi=[0.4, 0.3]", "--set", "fluid_blocks[0].hi=[0.2, 0.3]",
              "--set", "domain.lo=[-0.1, -0.1]", "--set", "domain.hi=[0.7, 1.0]", "--set", "time.end=0.6",
              "--set", "health.max_outflow=0.05", "--set", "parallel.axis=0", "--quiet"]
     outs = []

@@ -87,8 +87,8 @@ def test_3d_tank_has_wall_layers_on_the_floor_and_all_four_sides():
 
 
 def test_3d_case_generation_gids_default_gravity_and_hydrostatic_density(tmp_path):
-    """A 3D case without a gravity key falls along z; the water's density follows
-    rho0 exp(g depth / c0^2) with the depth along z; gids are 0..N-1 in block order; no fluid
+    """A 3D case without a gravity key falls along z; the water starts at rest along z
+    (hydrostatic density, layers compressed to match it); gids are 0..N-1 in block order; no fluid
     inside wall boxes or structures."""
     case = case3d(fluid_blocks=[{"name": "water", "lo": [0.0, 0.0, 0.0], "hi": [0.3, 0.2, 0.2]}],
                   walls={"tanks": [{"lo": [0.0, 0.0, 0.0], "hi": [0.3, 0.2, 0.3]}],
@@ -105,8 +105,22 @@ def test_3d_case_generation_gids_default_gravity_and_hydrostatic_density(tmp_pat
     for lo, hi in (([0.1, 0.0, 0.0], [0.14, 0.2, 0.25]), ([0.22, 0.0, 0.0], [0.26, 0.2, 0.1])):
         assert not np.any(np.all((x > lo) & (x < hi), axis=1))
     assert f.sum() == 15 * 10 * 10 - 2 * 10 * 10 - 2 * 10 * 5
+    # the column at rest (generate.hydrostatic_column): layer k from the top carries the weight of
+    # k + 1/2 layers, p = rho0 g (k + 1/2) dp, and the layers close up to the volume m / rho
     c0 = case.fluid.c0
-    np.testing.assert_allclose(data["rho"][f], 1000.0 * np.exp(G * (0.2 - x[:, 2]) / c0 ** 2), rtol=1e-14)
+    dp = 0.02
+    assert np.allclose(np.round(x[:, :2] / dp - 0.5), x[:, :2] / dp - 0.5, atol=1e-9)  # across gravity: the lattice
+    z = np.unique(np.round(x[:, 2], 12))[::-1]
+    assert len(z) == 10
+    rho_layer = np.array([data["rho"][f][np.isclose(x[:, 2], zz)] for zz in z], dtype=object)
+    for k, r in enumerate(rho_layer):
+        np.testing.assert_allclose(c0 ** 2 * (r - 1000.0), 1000.0 * G * (k + 0.5) * dp, rtol=1e-9)
+    rho_mid = np.array([r[0] for r in rho_layer])
+    spacing = -np.diff(z)  # between layers k and k+1: dp rho0 / rho at their interface (1e-6 here)
+    rho_face = 1000.0 * (1 + G * (np.arange(1, 10) * dp) / c0 ** 2)
+    np.testing.assert_allclose(spacing, dp * 1000.0 / rho_face, rtol=1e-6)
+    assert np.isclose(z.min(), 0.5 * dp * 1000.0 / rho_mid[-1], rtol=1e-3)  # the floor face stays
+    assert z.max() < 0.2 - 0.5 * dp
     s = data["ptype"] == SOLID
     assert np.allclose(data["m"][s], 1100.0 * 0.02 ** 3) and np.allclose(data["V0"][s], 0.02 ** 3)
     sim = Simulation(case, str(tmp_path))
@@ -154,16 +168,15 @@ def test_3d_continuity_compresses_converging_flow(tmp_path):
 
 
 def test_3d_pressure_gradient_patch_test_and_wall_extrapolation(tmp_path):
-    """Hydrostatic density, lattice-consistent volumes (m = rho dp^3): gravity is balanced at
-    particles with full support, and the floor's and a side wall's first layers extrapolate the
-    hydrostatic profile (Adami) in 3D."""
+    """The column at rest as generated (generate.hydrostatic_column: hydrostatic density, layers
+    compressed so that m / rho is each particle's volume): gravity is balanced at particles with
+    full support, and the floor's and a side wall's first layers extrapolate the hydrostatic
+    profile (Adami) in 3D."""
     dp = 0.025
     sim = sim3d(tmp_path, particles={"dp": dp}, fluid_blocks=[{"lo": [0.0, 0.0, 0.0], "hi": [0.4, 0.35, 0.3]}],
                 walls={"tanks": [{"lo": [0.0, 0.0, 0.0], "hi": [0.4, 0.35, 0.35]}]})
     s = sim.store
     f = s.ptype == FLUID
-    s.m[f] = s.rho[f] * dp ** 3
-    s.mf[f] = s.m[f]
     sim.rates()
     r = 2.0 * sim.h
     x = s.x
@@ -174,12 +187,14 @@ def test_3d_pressure_gradient_patch_test_and_wall_extrapolation(tmp_path):
     # the floor's first layer (z = -dp/2), away from the side walls
     w = (s.ptype == WALL) & np.isclose(x[:, 2], -dp / 2) & np.all((x[:, :2] > 0.1) & (x[:, :2] < 0.25), axis=1)
     assert w.sum() >= 9
-    np.testing.assert_allclose(s.p[w], 1000 * c2 * (np.exp(G * (0.3 + dp / 2) / c2) - 1), rtol=1e-3)
+    k = G / c2  # rho = rho0 exp(k s) at depth s below the compressed surface, ln(1 + 0.3 k) / k above the floor
+    surface = np.log1p(0.3 * k) / k
+    np.testing.assert_allclose(s.p[w], 1000 * c2 * (np.exp(k * (surface + dp / 2)) - 1), rtol=1e-3)
     # the y = 0 side wall's first layer, mid-depth: the pressure of the fluid at the same height
     side = (s.ptype == WALL) & np.isclose(x[:, 1], -dp / 2) & (x[:, 0] > 0.1) & (x[:, 0] < 0.3) & \
         (x[:, 2] > 0.1) & (x[:, 2] < 0.2)
     assert side.sum() >= 9
-    np.testing.assert_allclose(s.p[side], 1000 * c2 * (np.exp(G * (0.3 - x[side, 2]) / c2) - 1), rtol=2e-2)
+    np.testing.assert_allclose(s.p[side], 1000 * c2 * (np.exp(k * (surface - x[side, 2])) - 1), rtol=2e-2)
 
 
 # =========================================================================== structure kernels

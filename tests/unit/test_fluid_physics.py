@@ -58,16 +58,17 @@ def test_continuity_compresses_converging_flow(tmp_path):
     np.testing.assert_allclose(s.drho[inner], 2 * eps * s.rho[inner], rtol=1e-3)
 
 
-def test_pressure_gradient_patch_test_and_wall_extrapolation(tmp_path):
-    """Hydrostatic density with volumes consistent with the lattice (m_j = rho_j dp^2, so
-    V_j = dp^2): the pressure term is exact for a linear field at particles with full support,
-    so gravity is balanced there; and the floor's wall layers extrapolate the hydrostatic profile."""
+def test_hydrostatic_start_is_in_discrete_equilibrium_and_walls_extrapolate_it(tmp_path, monkeypatch):
+    """The generated column at rest (generate.hydrostatic_column: rho from the weight above, the
+    lattice compressed so that m_j / rho_j is each particle's volume) balances gravity at the
+    particles with full support: the pressure term is exact for a linear field with consistent
+    volumes. (The uncompressed lattice with the same densities leaves 3 p_i |g| / (rho_i c0^2) of
+    |g| there, 2.9 % at this tank's floor at c0 = 20 m/s: the second half of the test.) And the
+    floor's wall layers extrapolate the hydrostatic profile."""
     sim = make(tmp_path, fluid_blocks=[{"lo": [0.0, 0.0], "hi": [0.6, 0.4]}],
                walls={"tanks": [{"lo": [0.0, 0.0], "hi": [0.6, 0.5]}]})
     s = sim.store
     f = s.ptype == FLUID
-    s.m[f] = s.rho[f] * sim.dp ** 2
-    s.mf[f] = s.m[f]  # the mass the fluid kernels read (= m for fluid particles)
     sim.rates()
     r = 2.0 * sim.h
     deep = f & (s.x[:, 1] > r) & (s.x[:, 1] < 0.4 - r) & (s.x[:, 0] > r) & (s.x[:, 0] < 0.6 - r)
@@ -76,8 +77,30 @@ def test_pressure_gradient_patch_test_and_wall_extrapolation(tmp_path):
     # the floor's first wall layer (y = -dp/2), away from the side walls
     w = (s.ptype == WALL) & np.isclose(s.x[:, 1], -0.01) & (s.x[:, 0] > 0.1) & (s.x[:, 0] < 0.5)
     assert w.sum() > 10
-    c2 = sim.c0 ** 2  # the hydrostatic profile continued to y = -dp/2
-    np.testing.assert_allclose(s.p[w], 1000 * c2 * (np.exp(9.81 * 0.41 / c2) - 1), rtol=1e-3)
+    c2 = sim.c0 ** 2  # the hydrostatic profile continued to y = -dp/2 below the compressed surface:
+    k = 9.81 / c2     # rho = rho0 exp(k s) at depth s, and the 0.4 m column is ln(1 + 0.4 k) / k deep
+    np.testing.assert_allclose(s.p[w], 1000 * c2 * ((1 + 0.4 * k) * np.exp(0.01 * k) - 1), rtol=1e-3)
+
+    # the lattice uncompressed, rho0 exp(|g| depth / c0^2) (the start before 2026-12-24): out of balance
+    from parsph.particles import generate
+    column = generate.hydrostatic_column
+
+    def lattice_start(x, lo, hi, dp, rho0, c0, g):
+        rho = column(x, lo, hi, dp, rho0, c0, g)[1]  # rho0 (1 + k d): d = (rho / rho0 - 1) / k
+        return x, rho0 * np.exp(rho / rho0 - 1.0)
+
+    monkeypatch.setattr(generate, "hydrostatic_column", lattice_start)
+    old = make(tmp_path / "lattice", fluid_blocks=[{"lo": [0.0, 0.0], "hi": [0.6, 0.4]}],
+               walls={"tanks": [{"lo": [0.0, 0.0], "hi": [0.6, 0.5]}]})
+    o = old.store
+    old.rates()
+    deep = (o.ptype == FLUID) & (o.x[:, 1] > r) & (o.x[:, 1] < 0.4 - r) & (o.x[:, 0] > r) & (o.x[:, 0] < 0.6 - r)
+    # volumes m / rho_j smaller than dp^2 by rho0 / rho and varying with depth: the pressure term
+    # falls short of rho g by 3 p / (rho c0^2) (generate.hydrostatic_column's docstring)
+    predicted = -3 * o.p[deep] / (o.rho[deep] * c2) * 9.81
+    assert o.a[deep, 1].min() < -10 * 2e-3 * 9.81
+    np.testing.assert_allclose(o.a[deep, 1], predicted, rtol=0.05, atol=2e-3 * 9.81)
+    assert np.abs(o.a[deep, 0]).max() < 2e-3 * 9.81
 
 
 def _push_of_a_wall(gap, suction="none", p0=1000.0, kind=WALL, contact=(0.0, 0.0)):

@@ -274,10 +274,12 @@ def test_progress_eta_averages_the_window_and_forgets_compilation():
     assert max(abs(r - 1) for r in one_line[1:]) > 0.15  # one interval's rate: the old estimate
 
 
-# the smoke dam break in a brim-full tank (0.5 x 0.3 m, water 0.2 x 0.3 m): the run-up on the
+# the smoke dam break in a brim-full tank (0.4 x 0.3 m, water 0.2 x 0.3 m): the run-up on the
 # right wall spills over it, and the spilled water falls out of the domain (lo y = -0.1, the wall
-# layers reach -0.08) at t = 0.55-0.57 s: four particles, like a splash over an open tank's wall
-SPLASH = ["--set", "walls.tanks[0].hi=[0.5, 0.3]", "--set", "fluid_blocks[0].hi=[0.2, 0.3]",
+# layers reach -0.08) from t = 0.48 s: six particles by 0.6 s, like a splash over an open tank's
+# wall. (In a 0.5 m tank two particles went out at 0.55-0.57 s with the lattice start; the
+# compressed hydrostatic start of 2026-12-24, 0.6 mm lower, spills none there.)
+SPLASH = ["--set", "walls.tanks[0].hi=[0.4, 0.3]", "--set", "fluid_blocks[0].hi=[0.2, 0.3]",
           "--set", "domain.lo=[-0.1, -0.1]", "--set", "domain.hi=[0.7, 1.0]", "--set", "time.end=0.6"]
 
 
