@@ -65,7 +65,9 @@
 #   CI tier with mirror (4 across, 0.2 s, 2026-12-23): mean deflection over t >= 0.1 s -7.680e-5 m
 #   (+12.11 %; face +13.4 %), drift 2.5 % (report only at 4 across), mean F_y -19 592 N/m (-0.14 %;
 #   face -0.9 %: the corner fluid pushes on the structure's root again, as with fill), closest
-#   fluid 1.00 dp (face 0.89).
+#   fluid 1.00 dp (face 0.89). With the compressed hydrostatic start (generate.hydrostatic_column,
+#   2026-12-24; every other figure in this header ran on the lattice start): -7.6699e-5 m
+#   (+11.97 %), drift 2.51 % (4 min 24 s on 1 rank x 2 threads): the deflection 0.13 % smaller.
 #   5 across, 1 s (--set particles.dp=0.01 --set time.end=1.0 --set "report.criteria[0].window=[0.5]";
 #   25 200 particles, 37 862 fluid steps, ~30 min on 1 rank x 2 threads; 2026-12-23): mean deflection
 #   over 0.5..1.0 s -7.4642e-5 m, **+8.97 %: PASSES VALIDATION.md's 10 % at 5 across** (the report

@@ -6,6 +6,8 @@
 #   rho g H = 9810 Pa, max |v| < 1e-3 sqrt(g H) = 3.13e-3 m/s, no particle leaves the tank.
 #   The floor is 0.5 x 0.5 m instead of the 2D tank's 1 m width: hydrostatics do not depend on it,
 #   and it keeps the CI tier near a minute (the walls, 4 layers on five faces, are most particles).
+#   At dp = 0.04 (the full tier) 0.5 m is 12.5 dp: the lattice fills 12 layers, a 0.48 x 0.48 m
+#   floor (the run warns); the column's depth, 25 dp, is whole at every tier.
 # Damping: as in 2D, Monaghan artificial viscosity alpha = 0.05 (water's nu = 1e-6 m^2/s cannot
 #   damp the start-up surface and acoustic modes within 2 s). The criteria are about the state at rest.
 # Gravity: not given, so the default for dim 3: (0, 0, -9.81).

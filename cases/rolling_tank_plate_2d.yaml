@@ -6,6 +6,13 @@
 #   floor), centred at x = 0.3045 m; roll about the bottom centre, angle from
 #   reference/rolling_tank_roll_angle.csv (degrees), acceleration smoothed over 0.05 s (the
 #   measured angle's second differences are mostly noise; 0.3 % amplitude loss at 1.214 s).
+# Lattice (found 2026-12-24, `parsph check` says so since): at dp = 0.002 the oil depth and the
+#   plate's 0.135 m (root and free part) are 57.5 and 67.5 dp, filled with 58 and 68 layers: the
+#   oil is 0.116 m deep and the plate's tip at y = 0.116 m (free height +0.87 %, dry frequency
+#   ~ -1.7 %); the tank is 0.608 x 0.344 m (304 x 172 layers). Every result below ran on that
+#   geometry. At dp = 0.001 (the refinement) every length is whole, so the refinement criterion
+#   compares two geometries 1 mm apart as well as two resolutions. Not changed: the 4 mm plate is
+#   two layers only at dp = 0.002, and no other dp near it makes 0.115 m whole too.
 # Sign of the roll: the data's sign convention against parsph's (counter-clockwise positive) is
 #   not documented in the source; it changes the phase, not the frequency criterion.
 # The plate turns with the tank (structures[0].clamped_to: tank; 2026-12-14). Before that its

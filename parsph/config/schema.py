@@ -439,7 +439,7 @@ class Case:
 
     def advisories(self) -> list[str]:
         """Valid but known-bad model combinations: ``parsph check`` and the run print each as a warning."""
-        out = []
+        out = self._snapped_boxes()
         for k, b in enumerate(self.structures):
             _, hg, alpha, rs = b.scheme
             if hg != "none" and not rs:
@@ -478,6 +478,30 @@ class Case:
                     out.append(f"structures[{k}] ('{b.name}'): a clamp lies in the moving wall group "
                                f"'{mo.group}' but is not carried by it, so it stays fixed in space while the group "
                                f"moves; if the structure is mounted there, set structures[{k}].clamped_to: {mo.group}")
+        return out
+
+    def _snapped_boxes(self) -> list[str]:
+        """One line per box (fluid block, tank, wall box, structure) whose extent along an axis is
+        not a whole number of particle spacings: particles.generate fills round((hi - lo) / dp)
+        layers from lo, so the particles cover another box than the one written (the 3D tank's
+        0.5 m floor is 0.48 m at dp = 0.04), and silently."""
+        dp = self.particles.dp
+        out = []
+        boxes = ([(f"fluid_blocks[{k}]", b) for k, b in enumerate(self.fluid_blocks)]
+                 + [(f"walls.tanks[{k}]", b) for k, b in enumerate(self.walls.tanks)]
+                 + [(f"walls.boxes[{k}]", b) for k, b in enumerate(self.walls.boxes)]
+                 + [(f"structures[{k}]", b) for k, b in enumerate(self.structures)])
+        for path, b in boxes:
+            snapped = []
+            for d in range(len(b.lo)):
+                n = (b.hi[d] - b.lo[d]) / dp
+                if abs(n - round(n)) > 1e-6:
+                    snapped.append(f"axis {d}: {b.hi[d] - b.lo[d]:g} m = {n:.4g} dp, filled with {round(n)} layers, "
+                                   f"hi -> {b.lo[d] + round(n) * dp:g}")
+            if snapped:
+                out.append(f"{path} ('{b.name}'): its extent is not a whole number of particle spacings at dp = "
+                           f"{dp:g}, so its particles cover a box snapped to the lattice ({'; '.join(snapped)}); "
+                           f"choose dp or the box so that (hi - lo) / dp is whole")
         return out
 
     def __post_init__(self):

@@ -630,3 +630,26 @@ walls:
     with pytest.raises(ConfigError) as e:
         load_case(str(_plate_case(tmp_path, 0.0, extra)), Case)
     assert "structures[0].name" in str(e.value) and "plate_clamp" in str(e.value)
+
+
+def test_boxes_not_a_whole_number_of_spacings_are_flagged_with_what_the_lattice_fills():
+    """generate.lattice fills round((hi - lo) / dp) layers from lo: a box of 12.5 dp becomes 12
+    layers, and the run and `parsph check` say so (advisories), naming the key, the axis and the
+    snapped hi; boxes of whole layers say nothing. Checked against the generated particles."""
+    from conftest import CASES
+    from parsph.config.schema import Case
+    from parsph.particles import generate
+
+    case = load_case(CASES / "hydrostatic_tank_3d.yaml", Case)  # 0.5 m floor at dp = 0.04
+    notes = [a for a in case.advisories() if "whole number of particle spacings" in a]
+    assert [n.split(" (")[0] for n in notes] == ["fluid_blocks[0]", "walls.tanks[0]"]
+    assert "axis 0: 0.5 m = 12.5 dp, filled with 12 layers, hi -> 0.48" in notes[0]
+    assert "axis 2" not in notes[0]  # 1.0 m = 25 dp
+    x = generate.lattice(case.fluid_blocks[0].lo, case.fluid_blocks[0].hi, 0.04)
+    assert np.isclose(x[:, 0].max() + 0.02, 0.48)  # what the note says the particles cover
+    assert not [a for a in load_case(CASES / "hydrostatic_tank_3d.yaml", Case, ["particles.dp=0.05"]).advisories()
+                if "whole number" in a]
+    # case 3 at dp = 0.002: 0.115 m of oil is 57.5 layers (58 filled: 0.116 m), the plate 67.5
+    case3 = load_case(CASES / "rolling_tank_plate_2d.yaml", Case)
+    plate = [a for a in case3.advisories() if a.startswith("structures[0]")]
+    assert len(plate) == 1 and "axis 1: 0.135 m = 67.5 dp, filled with 68 layers, hi -> 0.116" in plate[0]

@@ -166,8 +166,11 @@ def test_a_clamp_in_a_moving_group_without_clamped_to_is_flagged(tmp_path):
     path.write_text(BASE.replace("    clamped_to: base\n", ""))
     (w,) = load_case(path, Case).advisories()
     assert "structures[0] ('plate')" in w and "clamped_to: base" in w
-    assert load_case(CASES / "rolling_tank_plate_2d.yaml", Case).advisories() == []
-    assert load_case(CASES / "rolling_tank_plate_2d.yaml", Case, ["structures[0].clamped_to=null"]).advisories()
+    def clamp_advisories(path, *sets):  # (case 3 also has its boxes snapped to the lattice: test_config_loader)
+        return [a for a in load_case(path, Case, list(sets)).advisories() if "clamped_to" in a]
+
+    assert clamp_advisories(CASES / "rolling_tank_plate_2d.yaml") == []
+    assert clamp_advisories(CASES / "rolling_tank_plate_2d.yaml", "structures[0].clamped_to=null")
     assert load_case(CASES / "dam_break_elastic_plate_2d.yaml", Case).advisories() == []
     # a tank's walls are its layers: a clamp in the floor is flagged, one held inside the fluid is not
     path.write_text(ROLLING_FSI.replace("    clamped_to: tank\n", ""))
