@@ -69,6 +69,16 @@
 #              0.4 s (fails there), 0.328 by 0.45 s, 0.446 by 0.5 s, 4 turning points: passes
 #              from about 0.44 s on. The state is the same on 1 rank (bitwise), so the CI tier's
 #              slow test runs to 0.5 s.
+#            dp = 0.02 with the compressed hydrostatic start (generate.hydrostatic_column, 2026-12-24;
+#              the water column starts 0.4 mm lower, in balance), 2 ranks, to 0.5 s asked: first
+#              contact 0.1857 s, first tip peak +0.0870 m at 0.258 s (both criteria pass), turning
+#              points +0.0716 m at 0.307 s, +0.0848 m at 0.345 s; then the health check stopped it
+#              at t = 0.3963 s (27 150 steps, ~34 min): 2 strays (rho 667; one at y = 0.273 m, 3.7 dp
+#              into the side wall's 4 layers); at the stop 27 fluid particles beyond dp/4 into each
+#              side wall (deepest 1.23 dp, x = 0.42-0.55 m, z ~ 0.07 m), 22 into the right end wall
+#              (2.9 dp), 6 into the floor (0.76 dp). Recovery r = 0.212 by then (bar 0.3, which the
+#              lattice start passed from 0.44 s): the slow test is a strict xfail. The same wall
+#              leak as at dp = 0.0125 below, now at the CI tier; not fixed (walls.guard untried in 3D).
 #            dp = 0.0125 (2 ranks, to 0.2726 s, 11 500 steps in 1 h 40 min of running): first contact
 #              t = 0.1942 s; tip +0.0624 m at 0.2724 s, still rising (no first peak yet); min
 #              fluid-structure distance after contact 0.349 dp; fluid mass to round-off. Then the
