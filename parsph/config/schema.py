@@ -485,6 +485,8 @@ class Case:
         not a whole number of particle spacings: particles.generate fills round((hi - lo) / dp)
         layers from lo, so the particles cover another box than the one written (the 3D tank's
         0.5 m floor is 0.48 m at dp = 0.04), and silently."""
+        from parsph.particles import generate  # numpy-only module, imported where needed
+
         dp = self.particles.dp
         out = []
         boxes = ([(f"fluid_blocks[{k}]", b) for k, b in enumerate(self.fluid_blocks)]
@@ -493,11 +495,12 @@ class Case:
                  + [(f"structures[{k}]", b) for k, b in enumerate(self.structures)])
         for path, b in boxes:
             snapped = []
+            counts = generate.lattice_counts(b.lo, b.hi, dp)  # the layers the lattice fills
             for d in range(len(b.lo)):
                 n = (b.hi[d] - b.lo[d]) / dp
-                if abs(n - round(n)) > 1e-6:
-                    snapped.append(f"axis {d}: {b.hi[d] - b.lo[d]:g} m = {n:.4g} dp, filled with {round(n)} layers, "
-                                   f"hi -> {b.lo[d] + round(n) * dp:g}")
+                if abs(n - counts[d]) > 1e-6:
+                    snapped.append(f"axis {d}: {b.hi[d] - b.lo[d]:g} m = {n:.4g} dp, filled with {counts[d]} layers, "
+                                   f"hi -> {b.lo[d] + counts[d] * dp:g}")
             if snapped:
                 out.append(f"{path} ('{b.name}'): its extent is not a whole number of particle spacings at dp = "
                            f"{dp:g}, so its particles cover a box snapped to the lattice ({'; '.join(snapped)}); "
