@@ -344,8 +344,13 @@ def test_time_balance_narrows_the_slow_ranks_slab(one_rank, tmp_path, slow):
     assert m, r.stdout
     owned = [int(m.group(1)), int(m.group(2))]
     assert int(m.group(3)) >= 1
-    # the count balance ends this run near half and half ([264, 328] with DECOMP); with rank 1 4x
-    # slow the time balance ended at [534, 58] in 4 runs of 4 (2026-12-15; a fixed per-step
-    # overhead keeps the slow rank from any share where its time could match)
-    assert owned[slow] < 0.25 * sum(owned), r.stdout
+    # the count balance ends this run near half and half ([264, 328] with DECOMP). With a rank 4x
+    # slow the time balance ends at [534, 58] or [592, 0] on a quiet machine (2026-12-15, 4 runs
+    # of 4): a fixed per-step overhead keeps the slow rank from any share where its time could
+    # match, and the cut keeps moving, since the factor busy / cost overrates a rank with little
+    # cost. Where other processes take the cores, the wall-clock times are noisy and the end
+    # share wanders: 0 to 140 of 592 with one to two CPU burners beside the ranks here, and 172
+    # (29 %) in a loaded CI run (2026-12-24, which failed the earlier bar of 25 %). The bar is a
+    # third, against the count balance's 45 % and 55 %
+    assert owned[slow] < sum(owned) / 3, r.stdout
     assert_identical(newest(one_rank), newest(out))

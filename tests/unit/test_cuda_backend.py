@@ -33,6 +33,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -776,8 +777,6 @@ SHARDS = (
 def main(path_out, jobs):
     """Run the named checks (``kernels:<key>`` or a stepper / motion run) and write their JSON
     report: results, wall seconds and the launched kernels' signatures."""
-    import time
-
     res = {"kernels": {}, "stepper": {}, "seconds": {}, "signatures": {}}
     _record_launches(res["signatures"])
     runs = {**STEPPER_RUNS, **MOTION_RUNS}
@@ -795,6 +794,7 @@ def main(path_out, jobs):
                 except Exception as e:  # reported, the tests fail with the message
                     res["kernels"][key] = {"error": f"{type(e).__name__}: {e}"}
                 res["seconds"][f"kernels_{key}"] = time.perf_counter() - t0
+                print(f"{job}: {res['seconds'][f'kernels_{key}']:.1f} s", flush=True)
                 continue
             key, extra, steps = runs[job]
             yaml_path, sets = files[key]
@@ -803,19 +803,29 @@ def main(path_out, jobs):
             except Exception as e:
                 res["stepper"][job] = {"error": f"{type(e).__name__}: {e}"}
             res["seconds"][job] = time.perf_counter() - t0
+            # progress in the shard's log: a test that times out waiting shows how far it got
+            print(f"{job}: {res['seconds'][job]:.1f} s", flush=True)
     Path(path_out).write_text(json.dumps(res, indent=1))
+
+
+# Seconds a shard may take from its start. Cold, here, they take 172 and 217 s; in a loaded CI
+# run (2026-12-24) shard 1 took more than 1200 s (two tests that waited for it ran into pytest's
+# 600 s). The tests that wait carry a timeout above this, and a shard past it fails the waiting
+# test with its log (which job it was on, what each finished job took)
+SHARD_SECONDS = 1500
 
 
 class _ShardedChecks:
     """The shards of SHARDS started at once as subprocesses (the simulator needs its own
-    interpreter); ``get(job)`` waits only for the shard that holds ``job``, so each wait falls
-    inside the pytest timeout of the test that first needs it."""
+    interpreter); ``get(job)`` waits only for the shard that holds ``job``, at most until
+    SHARD_SECONDS after the shards started."""
 
     def __init__(self, tmp: Path):
         env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1", PYTHONPATH=str(REPO))
         env.setdefault("NUMBA_CACHE_DIR", str(REPO / ".numba_cache"))
         env.setdefault("NUMBA_NUM_THREADS", "1")  # one core per shard
         self.tmp, self.reports, self.procs = tmp, {}, []
+        self.started = time.monotonic()
         for i, jobs in enumerate(SHARDS):
             log = open(tmp / f"shard{i}.log", "w")
             self.procs.append(subprocess.Popen([sys.executable, __file__, str(tmp / f"shard{i}.json"), *jobs],
@@ -824,7 +834,13 @@ class _ShardedChecks:
 
     def shard(self, i: int) -> dict:
         if i not in self.reports:
-            rc = self.procs[i].wait(timeout=900)
+            left = self.started + SHARD_SECONDS - time.monotonic()
+            try:
+                rc = self.procs[i].wait(timeout=max(left, 1.0))
+            except subprocess.TimeoutExpired:
+                log = (self.tmp / f"shard{i}.log").read_text()
+                raise AssertionError(f"simulator checks (shard {i}, jobs {SHARDS[i]}) still running "
+                                     f"{SHARD_SECONDS} s after they started; finished so far:\n{log[-4000:]}")
             log = (self.tmp / f"shard{i}.log").read_text()
             assert rc == 0, f"simulator checks (shard {i}) failed:\n{log[-8000:]}"
             self.reports[i] = json.loads((self.tmp / f"shard{i}.json").read_text())
@@ -855,12 +871,16 @@ if __name__ != "__main__":
 
     pytest.importorskip("numba_cuda", reason="numba-cuda is not installed (pip install numba-cuda, extra 'gpu')")
 
+    # the tests that wait for a shard: pytest's timeout above the shards' own (SHARD_SECONDS)
+    waits = pytest.mark.timeout(SHARD_SECONDS + 60)
+
     @pytest.fixture(scope="module")
     def checks(tmp_path_factory):
         sharded = _ShardedChecks(tmp_path_factory.mktemp("cuda"))
         yield sharded
         sharded.close()
 
+    @waits
     @pytest.mark.parametrize("dim", ["2d", "3d"])
     def test_device_kernels_equal_cpu(checks, dim):
         res = checks.get(f"kernels:{dim}")
@@ -873,6 +893,7 @@ if __name__ != "__main__":
         bad = {k: v for k, v in res.items() if not v <= TOL}
         assert not bad, f"device kernels differ from the CPU ({dim}): {bad}"
 
+    @waits
     @pytest.mark.parametrize("name", list(STEPPER_RUNS) + list(MOTION_RUNS))
     def test_device_stepper_equals_cpu(checks, name):
         res = checks.get(name)
@@ -886,6 +907,7 @@ if __name__ != "__main__":
         if name.startswith("thin_plate"):  # the culling ran and dropped the same pairs
             assert res["culled"][0] == res["culled"][1] > 0, res["culled"]
 
+    @waits
     @pytest.mark.parametrize("dim", ["thin2d", "thin3d"])
     def test_thin_plate_kernels_equal_cpu(checks, dim):
         """Plate geometry, cell flags and the culled list on the device are the CPU's exactly, with
@@ -902,6 +924,7 @@ if __name__ != "__main__":
         assert res["culled_pairs"] > 0 and res["max_candidates"] > 1 and res["contact_pairs"] > 0, res
         assert res["identity_normal"] < 1e-15, res
 
+    @waits
     @pytest.mark.parametrize("name", list(MOTION_RUNS))
     def test_device_wall_motion_is_the_cpu_motion(checks, name):
         """walls.motions on the device (test_device_stepper_equals_cpu compares the fields): the
@@ -919,6 +942,7 @@ if __name__ != "__main__":
     # stress is implemented with fused multiply-adds inside __nv_log): not a contraction of ours
     LIBDEVICE_FMA = {"parsph.cuda.kernels:k_first"}
 
+    @waits
     def test_kernels_compile_for_the_cuda_target(checks, tmp_path):
         """Every kernel the checks launched compiles to PTX (sm_90) through NVVM without a GPU, and
         none contains a contracted fused multiply-add (parsph.cuda.kernels.NO_FMA). Needs NVVM
@@ -939,6 +963,7 @@ if __name__ != "__main__":
         assert not bad, bad
         assert set(res["fma"]) <= LIBDEVICE_FMA, f"FMA contraction in {sorted(set(res['fma']) - LIBDEVICE_FMA)}"
 
+    @waits
     def test_simulator_runs_stay_small(checks):
         """The checks stay CI-sized: a few hundred particles, a few steps. Their wall times are in
         the report (``seconds``) but not asserted: timing belongs in benchmarks/, and the same run
