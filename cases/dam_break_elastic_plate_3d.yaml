@@ -78,7 +78,24 @@
 #              side wall (deepest 1.23 dp, x = 0.42-0.55 m, z ~ 0.07 m), 22 into the right end wall
 #              (2.9 dp), 6 into the floor (0.76 dp). Recovery r = 0.212 by then (bar 0.3, which the
 #              lattice start passed from 0.44 s): the slow test is a strict xfail. The same wall
-#              leak as at dp = 0.0125 below, now at the CI tier; not fixed (walls.guard untried in 3D).
+#              leak as at dp = 0.0125 below, now at the CI tier.
+#            dp = 0.02 with walls.guard = reflect (the case's setting since 2026-12-24: fluid behind
+#              a tank face goes back across it, parsph.boundary.guard), 2 ranks, to 0.5 s (39 671
+#              steps, 45 min): no health-check stop, no stray, fluid mass exact; first contact
+#              0.1854 s, turning points +0.0852 m at 0.258 s (the unguarded run's first peak
+#              +0.0870 m at 0.258 s), +0.0724 at 0.316 s, +0.0863 at 0.332 s (the largest), then
+#              the mean falls to +0.0370 m at 0.5 s: recovery r = 0.571 with 2 turning points,
+#              all three criteria pass. What the guard holds back (cumulative reflections):
+#              46 by 0.1 s, 8 946 by 0.2 s, 134 k by 0.3 s, 387 k by 0.4 s, 1.11 M by 0.5 s (90 a
+#              step at the end, of 2 000 fluid particles); at 0.5 s 200 fluid particles lie within
+#              dp/4 of the right end wall's face, 107 of each side wall's, 38 of the floor's, at
+#              median pressures 100-800 Pa: the films running up the end wall and along the sides,
+#              which Adami's extrapolated pressure (their own, ~0) does not push off. So the walls
+#              still do not hold such films by pressure; the guard keeps them in the tank. The
+#              CI tier's plate: structures[0].lo z = -0.04 fills 6 layers (0.13 m is 6.5 dp), so
+#              the plate's top face is at z = 0.08 m, not 0.09 (the snapped-box warning): its
+#              free length is 0.08 m (stiffer than the 0.09 m plate, by (9/8)^3 = 1.42 in beam
+#              theory); a top face at 0.09 m needs a particle row centred on the floor face.
 #            dp = 0.0125 (2 ranks, to 0.2726 s, 11 500 steps in 1 h 40 min of running): first contact
 #              t = 0.1942 s; tip +0.0624 m at 0.2724 s, still rising (no first peak yet); min
 #              fluid-structure distance after contact 0.349 dp; fluid mass to round-off. Then the
@@ -169,6 +186,10 @@ fluid_blocks:
     lo: [0.0, 0.0, 0.0]
     hi: [0.2, 0.2, 0.4]
 walls:
+  # fluid films along the tank's faces (the run-up on the end wall, the returning flow along the
+  # side walls) are not held off by the walls' pressure; without the guard they leak into the wall
+  # layers and the health check stops the CI tier at 0.396 s (header)
+  guard: reflect
   tanks:
     - name: tank
       lo: [0.0, 0.0, 0.0]

@@ -29,9 +29,17 @@ Measured (2026-12-15, 2D case 5 at dp = 0.002 to t = 0.07 s, 1 thread, snapshots
 against 2.02 m/s (the jet under the lifting gate), div_rms 0.2270 against 0.2271 1/s and pressure
 noise 26.87 against 26.85 Pa (means over the diagnostics rows): the flow is otherwise the same.
 
+Measured (2026-12-24, the 3D dam break's CI tier at dp = 0.02 on 2 ranks to 0.5 s, the case's
+header): without the guard the health check stopped the run at 0.396 s (fluid films 1.2-3.7 dp
+into the side and end walls, 2 strays); with it the run ends at 0.5 s with no stray and its three
+criteria pass (contact 0.1854 s against 0.1857 s, the turning point at 0.258 s +0.0852 m against
++0.0870 m). It reflects 46 particle crossings by 0.1 s, 134 k by 0.3 s and 1.11 M by 0.5 s (90 a
+step of 2 000 fluid particles at the end, the films running up the end wall and along the side
+walls at 100-800 Pa): the guard, not the wall pressure, keeps those films in the tank.
+
 Not covered: moving tanks (their faces turn; the guard skips them and says so), wall boxes, gates,
-structures and clamp walls. Off by default (``none``): the impact phase and the other cases are
-not re-validated with it yet.
+structures and clamp walls. Off by default (``none``); the 3D dam break case sets it. The other
+cases are not re-validated with it (the 2D dam break through its impact included).
 """
 from __future__ import annotations
 

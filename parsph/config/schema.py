@@ -168,7 +168,8 @@ class Walls:
         "none", help="reflect: a fluid particle behind a fixed tank's inner face (by at most half the wall's "
         "thickness) is mirrored back across it at the end of each fluid step, its velocity into the wall removed "
         "(an inelastic collision with the face; fluid that slipped between the wall's first rows is not pushed out "
-        "by Adami's pressure). Experimental, off by default: parsph.boundary.guard")
+        "by Adami's pressure). Off by default; cases/dam_break_elastic_plate_3d.yaml sets it (without it fluid "
+        "films leak into that tank's side and end walls): parsph.boundary.guard")
     tanks: tuple[Tank, ...] = param((), help="tanks: wall layers around an inner box")
     boxes: tuple[WallBox, ...] = param((), help="boxes filled with wall particles")
     motions: tuple[WallMotion, ...] = param((), help="prescribed rigid motions of tanks or wall boxes")

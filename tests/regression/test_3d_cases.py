@@ -191,15 +191,15 @@ def dam_ci(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured 2026-12-24 on 2 ranks (the compressed hydrostatic start): contact "
-                   "0.1857 s and first tip peak +0.0870 m at 0.258 s pass, then the health check stops the run at "
-                   "t = 0.3963 s (exit 3): 2 of 2000 fluid particles strays (rho 667, one 3.7 dp into the y = 0.2 "
-                   "side wall's 4 layers); at the stop 27 particles beyond dp/4 into each side wall (1.23 dp), 22 "
-                   "into the right end wall (2.9 dp), 6 into the floor; recovery r = 0.212 by then (bar 0.3). The "
-                   "lattice start reached 0.5 s (r = 0.446): the 3D walls leak under the returning flow")
+@pytest.mark.timeout(5400)  # the run is the module fixture's, inside this test's time
 def test_dam_break_3d_ci_tier_first_impact(dam_ci):
-    """The case's criteria through the first impact and after it at the CI tier (0.5 s; 0.3 s of
-    it took 20 min on 2 ranks here, 2026-12-15). Measured on 2 ranks (the same state as 1 rank):
+    """The case's criteria through the first impact and after it at the CI tier (0.5 s, 45 min on
+    2 ranks here). Measured 2026-12-24 with the case's walls.guard = reflect, on 2 ranks (the same
+    state as 1 rank): contact 0.1854 s, turning points +0.0852 m at 0.258 s, +0.0724 m at 0.316 s,
+    +0.0863 m at 0.332 s (the largest), recovery r = 0.571 by 0.5 s with 2 turning points; no
+    stray. Without the guard, on the compressed hydrostatic start, the health check stopped the
+    run at 0.396 s (fluid films leaking into the side and end walls, 2 strays; r = 0.212 by then).
+    Measured 2026-12-15 on the lattice start, without the guard:
     contact 0.1869 s, first tip peak +0.0887 m at 0.283 s, then the plate rings about a deflected
     mean (turning points 0.0749 m at 0.295 s, 0.0867 at 0.324 s, ...) and gives back 21 % of the
     peak by 0.4 s (the recovery criterion's 30 % is not reached by then: hence 0.5 s), 33 % by
@@ -213,6 +213,11 @@ def test_dam_break_3d_ci_tier_first_impact(dam_ci):
     assert rc == 0, f"exit code {rc}"
     for name, c in criteria(out).items():
         assert c["passed"], f"{name}: {c['value']} vs {c['target']} ({c['detail']})"
+    r = rows(out)
+    assert float(r[-1]["time"]) > 0.499  # the last diagnostics row (every 20 steps) before 0.5 s
+    assert int(float(r[-1]["n_stray"])) == 0 and int(float(r[-1]["n_outflow"])) == 0, r[-1]
+    m = col(r, "mass_fluid")
+    assert np.abs(m - m[0]).max() <= 1e-12 * m[0]
 
 
 @pytest.mark.two_ranks
