@@ -793,18 +793,18 @@ def main(path_out, jobs):
                     res["kernels"][key] = KERNEL_CHECKS[key](yaml_path, sets)
                 except Exception as e:  # reported, the tests fail with the message
                     res["kernels"][key] = {"error": f"{type(e).__name__}: {e}"}
-                res["seconds"][f"kernels_{key}"] = time.perf_counter() - t0
-                print(f"{job}: {res['seconds'][f'kernels_{key}']:.1f} s", flush=True)
-                continue
-            key, extra, steps = runs[job]
-            yaml_path, sets = files[key]
-            try:
-                res["stepper"][job] = stepper_check(yaml_path, list(sets) + extra, steps)
-            except Exception as e:
-                res["stepper"][job] = {"error": f"{type(e).__name__}: {e}"}
-            res["seconds"][job] = time.perf_counter() - t0
+                seconds_key = f"kernels_{key}"
+            else:
+                key, extra, steps = runs[job]
+                yaml_path, sets = files[key]
+                try:
+                    res["stepper"][job] = stepper_check(yaml_path, list(sets) + extra, steps)
+                except Exception as e:
+                    res["stepper"][job] = {"error": f"{type(e).__name__}: {e}"}
+                seconds_key = job
+            res["seconds"][seconds_key] = time.perf_counter() - t0
             # progress in the shard's log: a test that times out waiting shows how far it got
-            print(f"{job}: {res['seconds'][job]:.1f} s", flush=True)
+            print(f"{job}: {res['seconds'][seconds_key]:.1f} s", flush=True)
     Path(path_out).write_text(json.dumps(res, indent=1))
 
 
@@ -838,10 +838,10 @@ class _ShardedChecks:
             try:
                 rc = self.procs[i].wait(timeout=max(left, 1.0))
             except subprocess.TimeoutExpired:
-                log = (self.tmp / f"shard{i}.log").read_text()
-                raise AssertionError(f"simulator checks (shard {i}, jobs {SHARDS[i]}) still running "
-                                     f"{SHARD_SECONDS} s after they started; finished so far:\n{log[-4000:]}")
+                rc = None
             log = (self.tmp / f"shard{i}.log").read_text()
+            assert rc is not None, (f"simulator checks (shard {i}, jobs {SHARDS[i]}) still running {SHARD_SECONDS} s "
+                                    f"after they started; finished so far:\n{log[-4000:]}")
             assert rc == 0, f"simulator checks (shard {i}) failed:\n{log[-8000:]}"
             self.reports[i] = json.loads((self.tmp / f"shard{i}.json").read_text())
         return self.reports[i]
