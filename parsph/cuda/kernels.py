@@ -51,9 +51,9 @@ IEEE double arithmetic without contraction, so results equal the CPU to the last
 from __future__ import annotations
 
 import math
-import os
-import sys
+import types
 
+import numpy as np
 from numba import cuda, int64
 
 from parsph.boundary import guard, motion, walls
@@ -64,7 +64,7 @@ from parsph.solid import materials, pairs, stabilisation
 from parsph.sph import cells, smoothing
 
 BOTH, FLUID_ONLY, SOLID_ONLY = 0, 1, 2  # = stepping.integrator (imported below for the check)
-TPB = 128  # threads per block of the per-particle kernels (set to SIM_TPB below under the simulator)
+TPB = 128  # threads per block of the per-particle kernels
 
 
 def simulator() -> bool:
@@ -100,19 +100,52 @@ def disable_fma_contraction() -> bool:
 
 NO_FMA = disable_fma_contraction()
 
-# The simulator runs each thread of a block as a Python thread and polls all of them until the
-# block ends: its overhead grows with the threads per block. No kernel here depends on the block
-# size (one thread per row, grid-stride reductions, no shared memory), so the simulator runs
-# smaller blocks; results are the same. Its polling loop is a busy loop on the main thread, so with
-# Python's default 5 ms switch interval the block's threads spend most of their time waiting for
-# the GIL: a 0.1 s interval lets a thread finish its row before the poller takes the GIL back (the
-# 3D thin-plate culling check: 61 s at 5 ms, 24 s at 20 ms, 5.6 s at 50 ms, 4.9 s at 0.2 s).
-# Threads blocked on syncthreads wait on an event and release the GIL, so nothing stalls.
-SIM_TPB = int(os.environ.get("PARSPH_SIM_TPB", "16"))
-SIM_SWITCH_INTERVAL = float(os.environ.get("PARSPH_SIM_SWITCH_INTERVAL", "0.1"))
-if simulator():
-    TPB = SIM_TPB
-    sys.setswitchinterval(SIM_SWITCH_INTERVAL)
+def sequential_simulator_blocks() -> bool:
+    """Run the simulator's blocks one thread after another (start, join) instead of all at once
+    under its polling loop. Returns True when the hook is in place (idempotent; False outside the
+    simulator or where numba-cuda's ``BlockManager`` is not as 0.30 has it).
+
+    Why: numba-cuda's ``BlockManager.run`` starts every thread of a block as a Python thread and
+    polls them in a busy loop on the launching thread until they end; the poller holds the GIL
+    while the block's threads wait for it, so the time a launch takes depends on how the
+    interpreter hands the GIL over (switch interval, load, cgroup throttling): the 3D thin-plate
+    culling check took 109 s cold here on 2026-12-24 and more than 1500 s in two CI runs, with the
+    launching thread active and every block thread idle, waiting for the GIL (py-spy). No parsph
+    kernel synchronises a block (one thread per row, grid-stride reductions, no shared memory, no
+    ``syncthreads``), so the threads of a block may run in turn: each still runs as the
+    simulator's ``BlockThread`` (its threadIdx and blockIdx are what the kernel reads), the
+    launcher waits on ``join`` (releasing the GIL) and re-raises a thread's exception as the
+    simulator does. A kernel that calls ``syncthreads`` under this hook raises instead of
+    waiting forever."""
+    if not simulator():
+        return False
+    from numba.cuda.simulator import kernel as sim_kernel
+
+    manager, thread = getattr(sim_kernel, "BlockManager", None), getattr(sim_kernel, "BlockThread", None)
+    if manager is None or thread is None or not hasattr(manager, "run"):
+        return False
+    if getattr(manager, "_parsph_sequential", False):
+        return True
+
+    def no_syncthreads(self, *args):
+        raise RuntimeError("parsph runs the simulator's threads of a block one after another "
+                           "(parsph.cuda.kernels.sequential_simulator_blocks): a kernel may not call syncthreads")
+
+    def run(self, grid_point, *args):
+        for block_point in np.ndindex(*self._block_dim):
+            t = thread(lambda: self._f(*args), self, grid_point, block_point, self._debug)
+            t.syncthreads = types.MethodType(no_syncthreads, t)
+            t.start()
+            t.join()
+            if t.exception:
+                raise t.exception[0].with_traceback(t.exception[1])
+
+    manager.run = run
+    manager._parsph_sequential = True
+    return True
+
+
+SEQUENTIAL_SIMULATOR = sequential_simulator_blocks()
 
 
 def register_scalar_ufuncs() -> list[str]:
@@ -127,7 +160,6 @@ def register_scalar_ufuncs() -> list[str]:
     ``math.sqrt`` / ``math.ceil`` in those sources (bitwise the same on the CPU)."""
     if simulator():
         return []
-    import numpy as np
     from numba.cuda import ufuncs
     from numba.cuda.mathimpl import get_unary_impl_for_fn_and_ty
 

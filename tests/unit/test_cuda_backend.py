@@ -766,7 +766,8 @@ KERNEL_CHECKS = {"2d": kernel_checks, "3d": kernel_checks, "thin2d": thin_kernel
 # with a cold numba cache (s, 2026-12-24): 117 + 3 + 20 + 32 + 14 + 33 + 2 + 4 = 225 against
 # 37 + 109 + 50 + 26 + 21 + 14 + 21 = 278 (warm: 43 against 88). One process for all of it took
 # 500 s cold, close to pytest's 600 s per test, and CI ran past it; the two shards, cold, were
-# done after 195 and 241 s of wall time (each compiles the kernels it shares with the other).
+# done after 199 and 244 s of wall time with the blocks run in turn (each compiles the kernels it
+# shares with the other).
 SHARDS = (
     ("kernels:2d", "kernels:3d", "fluid_2d", "fsi_2d_subcycled_vem_hpdc_dhgc", "fsi_2d_single_rate",
      "fsi_3d_subcycled", "structure_2d", "structure_2d_mirror"),
@@ -808,10 +809,11 @@ def main(path_out, jobs):
     Path(path_out).write_text(json.dumps(res, indent=1))
 
 
-# Seconds a shard may take from its start. Cold, here, they take 172 and 217 s; in a loaded CI
-# run (2026-12-24) shard 1 took more than 1200 s (two tests that waited for it ran into pytest's
-# 600 s). The tests that wait carry a timeout above this, and a shard past it fails the waiting
-# test with its log (which job it was on, what each finished job took)
+# Seconds a shard may take from its start. Cold, here, they take 199 and 244 s (2026-12-24, the
+# simulator's blocks run in turn: parsph.cuda.kernels.sequential_simulator_blocks). Under the
+# simulator's own polling loop shard 1 ran past 1500 s in CI and 600 s here (kernels:thin3d,
+# every block thread waiting for the GIL). The tests that wait carry a timeout above this, and a
+# shard past it fails the waiting test with its log (which job it was on, what each finished job took)
 SHARD_SECONDS = 1500
 
 
@@ -1032,3 +1034,61 @@ def test_backend_cuda_without_a_device_is_a_clear_error(tmp_path):
     r = _cli(tmp_path / "run", "--backend", "cuda")
     assert r.returncode == 2, (r.returncode, r.stderr)
     assert "run.backend" in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+SEQUENTIAL_BLOCKS_SCRIPT = """
+import numpy as np
+from numba import cuda
+from parsph.cuda import kernels as K
+
+assert K.SEQUENTIAL_SIMULATOR and K.sequential_simulator_blocks()  # in place, idempotent
+
+@cuda.jit
+def where(out, tid, bid):
+    i = cuda.grid(1)
+    if i < out.shape[0]:
+        out[i] += 1
+        tid[i] = cuda.threadIdx.x
+        bid[i] = cuda.blockIdx.x
+
+n, tpb = 37, 8
+out, tid, bid = (cuda.to_device(np.zeros(n, np.int64)) for _ in range(3))
+where[(n + tpb - 1) // tpb, tpb](out, tid, bid)
+assert np.array_equal(out.copy_to_host(), np.ones(n)), out.copy_to_host()
+assert np.array_equal(tid.copy_to_host(), np.arange(n) % tpb)
+assert np.array_equal(bid.copy_to_host(), np.arange(n) // tpb)
+
+@cuda.jit
+def fails(out):
+    i = cuda.grid(1)
+    out[i + 100 * (i == 5)] = i  # an index error in thread 5 only
+
+try:
+    fails[1, 8](cuda.to_device(np.zeros(8)))
+    raise SystemExit("an exception in a block thread was not re-raised")
+except IndexError as e:
+    assert "tid=[5, 0, 0]" in str(e), str(e)
+
+@cuda.jit
+def synchronises(out):
+    cuda.syncthreads()
+    out[cuda.grid(1)] = 1
+
+try:
+    synchronises[1, 4](cuda.to_device(np.zeros(4)))
+    raise SystemExit("syncthreads did not raise")
+except RuntimeError as e:
+    assert "may not call syncthreads" in str(e), str(e)
+print("ok")
+"""
+
+
+def test_simulator_runs_the_threads_of_a_block_in_turn(tmp_path):
+    """Under the simulator parsph.cuda.kernels runs a block's threads one after another
+    (sequential_simulator_blocks): every thread of every block runs once with its own threadIdx
+    and blockIdx, a thread's exception reaches the launcher as the simulator reports it, and
+    syncthreads (which would wait forever) raises."""
+    env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1", PYTHONPATH=str(REPO), NUMBA_NUM_THREADS="1")
+    r = subprocess.run([sys.executable, "-c", SEQUENTIAL_BLOCKS_SCRIPT], capture_output=True, text=True,
+                       timeout=300, env=env)
+    assert r.returncode == 0 and r.stdout.strip().endswith("ok"), r.stdout[-2000:] + r.stderr[-4000:]
