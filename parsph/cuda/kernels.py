@@ -108,9 +108,10 @@ def sequential_simulator_blocks() -> bool:
     Why: numba-cuda's ``BlockManager.run`` starts every thread of a block as a Python thread and
     polls them in a busy loop on the launching thread until they end; the poller holds the GIL
     while the block's threads wait for it, so the time a launch takes depends on how the
-    interpreter hands the GIL over (switch interval, load, cgroup throttling): the 3D thin-plate
-    culling check took 109 s cold here on 2026-12-24 and more than 1500 s in two CI runs, with the
-    launching thread active and every block thread idle, waiting for the GIL (py-spy). No parsph
+    interpreter hands the GIL over (switch interval, load): the 3D thin-plate kernel checks
+    (mostly culling) took 109 s cold here one day, more than 600 s here warm on 2026-12-24 (the
+    launching thread active, every block thread idle waiting for the GIL: py-spy) and more than
+    1200 s and 1487 s in two CI runs; 18 s with this hook, same results. No parsph
     kernel synchronises a block (one thread per row, grid-stride reductions, no shared memory, no
     ``syncthreads``), so the threads of a block may run in turn: each still runs as the
     simulator's ``BlockThread`` (its threadIdx and blockIdx are what the kernel reads), the
