@@ -60,6 +60,18 @@
 #   not run through the impact yet. Since 2026-12-15 (after this run) the clamp box under the
 #   floor is filled with wall particles (the clamp base, generate.clamp_walls: 208 walls around
 #   the root below the floor's layers), so a particle there no longer stands in a void.
+#   This file as it is but from the lattice start it had before the compressed hydrostatic
+#   start (the validation tier, PARSPH_VALIDATION_DIR=.../case5, 2 threads, over four sessions to
+#   2026-12-24, stopped and continued with --restart auto): first contact 0.2097 s, tip peak +0.049757 m at 0.3108 s, recovery
+#   r = 0.750 with 2 turning points (0.01484 m at 0.557 s, 0.02126 m at 0.630 s): all three report
+#   criteria PASS on the data written; but the run STOPPED at t = 0.7406 s (step 113 606) on the
+#   stray cap: 11 of 20 000 fluid particles removed as strays, 10 of them sunk into the floor's
+#   wall layers (y = -0.003 to -0.028 m) downstream of the plate (x = 0.59-0.81 m) at 4.7-9.1 m/s
+#   with density 595-697 (the jet falling over the plate, and the returning flow), the first at
+#   0.433 s just past the plate (x = 0.602 m, y = -0.0003, rho 1302); 19 left the domain over the
+#   right wall. So this tier does not reach 1 s and the validation test fails with exit 3.
+#   walls.guard: reflect (as the 3D case has it) is the candidate: a run of this file from t = 0
+#   with it (and the compressed start) was started on 2026-12-24 (results in the FSI issue's notes).
 #   The measurements below ran without the contact force.
 # The gate: its lift reaches 15 g, and Adami's (g - a_w) term then gave the gate particles above
 #   the water's top corner a negative pressure that pulled the corner into the gate, which carried
