@@ -1083,7 +1083,7 @@ print("ok")
 """
 
 
-def test_simulator_runs_the_threads_of_a_block_in_turn(tmp_path):
+def test_simulator_runs_the_threads_of_a_block_in_turn():
     """Under the simulator parsph.cuda.kernels runs a block's threads one after another
     (sequential_simulator_blocks): every thread of every block runs once with its own threadIdx
     and blockIdx, a thread's exception reaches the launcher as the simulator reports it, and
