@@ -564,6 +564,10 @@ class Simulation:
         self.n_outflow = int(clock.get("n_outflow", 0))
         self.n_stray = int(clock.get("n_stray", 0))
         self.n_guarded = int(clock.get("n_guarded", 0)) if self.comm.rank == 0 else 0  # a global count, kept on rank 0
+        self.dt = float(clock.get("dt", 0.0))  # the last step's (VEM reads it at the next step's start)
+        if "dt" not in clock and self.case.fluid.vem and self.step > 0:
+            self.log.warn(f"{path} predates checkpointed time steps (2026-12-24): the first step after the restart "
+                             "has no VEM pressure, so the continued run is not bitwise the uninterrupted one")
         self.restart_step = self.step
         self.log.info(f"restarting from {path} at step {self.step}, t = {self.t:.6g} s")
 
@@ -626,7 +630,9 @@ class Simulation:
         clock = {"time": self.t, "step": self.step, "snapshot_index": self.snapshot_index,
                  "next_snapshot_time": self.next_snapshot_time, "dhgc_k": self.bodies.dhgc_k,
                  "n_outflow": self.n_outflow, "n_stray": self.n_stray,
-                 "n_guarded": self.comm.allreduce_sum(self.n_guarded)}
+                 "n_guarded": self.comm.allreduce_sum(self.n_guarded),
+                 # the last step: VEM's pressure at the next step's start is rho c^2 dt div u of it
+                 "dt": self.dt}
         write_state(path, self.comm, "checkpoint", local_sets(self.store, STATE_FIELDS), self._attrs("checkpoint"),
                     clock=clock, decomposition=self._decomposition(), writer=self.writer)
         if self.comm.rank == 0:

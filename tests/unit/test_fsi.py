@@ -132,8 +132,14 @@ def test_structure_substep_with_rs_and_dhgc_stays_with_two_evaluations(tmp_path,
     assert np.abs(u1 - u2).max() < 5e-3 * scale, np.abs(u1 - u2).max() / scale
 
 
-def test_fsi_restart_is_bitwise(tmp_path):
-    args = ["--quiet"]
+@pytest.mark.parametrize("control", [[], ["fluid.vem=true", "fluid.hpdc=true"]], ids=["plain", "vem_hpdc"])
+def test_fsi_restart_is_bitwise(tmp_path, control):
+    """A run stopped at step 123 and continued from its checkpoint ends bitwise where the
+    uninterrupted run does. With VEM on, this needs the last step in the checkpoint: VEM's
+    pressure at a step's start is rho c^2 dt div u of the previous step, and before 2026-12-24 a
+    restart began with dt = 0 (measured then: fluid x 8e-9 m apart after 29 steps here; case 5
+    restarted at 2 threads drifted to different outflow times 0.05 s of flow later)."""
+    args = ["--quiet"] + [a for c in control for a in ("--set", c)]
     full, part = tmp_path / "full", tmp_path / "part"
     assert run_parsph(CASES / "fsi_smoke_2d.yaml", "--out", full, *args) == 0
     assert run_parsph(CASES / "fsi_smoke_2d.yaml", "--out", part, *args, "--set", "time.max_steps=123") == 75
