@@ -70,8 +70,18 @@
 #   with density 595-697 (the jet falling over the plate, and the returning flow), the first at
 #   0.433 s just past the plate (x = 0.602 m, y = -0.0003, rho 1302); 19 left the domain over the
 #   right wall. So this tier does not reach 1 s and the validation test fails with exit 3.
-#   walls.guard: reflect (as the 3D case has it) is the candidate: a run of this file from t = 0
-#   with it (and the compressed start) was started on 2026-12-24 (results in the FSI issue's notes).
+#   This file as it is now (walls.guard: reflect and health.max_outflow: 0.05 since 2026-12-24,
+#   the compressed start; 2 threads, 1 rank, from t = 0 over two sessions, stopped and continued
+#   with --restart auto; the validation tier's run): reaches 1 s (169 353 steps) with NO stray;
+#   first contact 0.2044 s, tip peak +0.05072 m at 0.3046 s, recovery r = 1.58 with 3 turning
+#   points (+0.0124 m at 0.714 s, +0.0179 at 0.754, -0.0292 at 0.952 s): all three report
+#   criteria PASS (test_case5_dam_break_plate passes on it). The guard reflected 1.40 M crossings
+#   of the floor and walls by 1 s (2 358 by 0.1 s, 13 107 by 0.3 s, 282 k by 0.5 s). 372 of 20 000
+#   fluid particles (1.9 %) splashed over the open tank's 0.6 m right wall and out of the domain
+#   (from 0.47 s; 201 by 0.869 s, where the default health.max_outflow of 1 % stopped the first
+#   pass: hence 0.05 here; a real leak is far above that). Its differences from the unguarded run
+#   above mix the guard and the compressed start. Restarts of that run (before 495bcfc) began
+#   one step without VEM pressure: not bitwise the uninterrupted run.
 #   The measurements below ran without the contact force.
 # The gate: its lift reaches 15 g, and Adami's (g - a_w) term then gave the gate particles above
 #   the water's top corner a negative pressure that pulled the corner into the gate, which carried
@@ -134,6 +144,10 @@ fluid_blocks:
     lo: [0.0, 0.0]
     hi: [0.2, 0.4]
 walls:
+  # the falling jet behind the plate and the returning flow push fluid into the floor's wall
+  # layers, which Adami's pressure does not push back: without the guard 10 such particles
+  # stopped the full tier on the stray cap at 0.74 s (header)
+  guard: reflect
   tanks:
     - name: tank
       lo: [0.0, 0.0]
@@ -159,6 +173,11 @@ domain:
   hi: [0.9, 1.2]
 time:
   end: 1.0
+health:
+  # the run-up on the right wall goes over the open 0.6 m tank's top: 201 fluid particles (1.0 %)
+  # had fallen out of the domain by 0.869 s, where the default 1 % cap stopped the full tier;
+  # 372 (1.9 %) by 1 s (header)
+  max_outflow: 0.05
 output:
   snapshot_every: 0.01
   diagnostics_every: 20

@@ -38,8 +38,10 @@ step of 2 000 fluid particles at the end, the films running up the end wall and 
 walls at 100-800 Pa): the guard, not the wall pressure, keeps those films in the tank.
 
 Not covered: moving tanks (their faces turn; the guard skips them and says so), wall boxes, gates,
-structures and clamp walls. Off by default (``none``); the 3D dam break case sets it. The other
-cases are not re-validated with it (the 2D dam break through its impact included).
+structures and clamp walls. Off by default (``none``); both dam-break cases (2D and 3D) set it. The 2D
+one's full tier (dp = 0.002, 1 s, 2026-12-24) reaches 1 s with no stray and passes its three
+criteria with it (1.40 M reflections), where without it 10 fluid particles sunk into the floor's
+wall layers behind the plate stopped the run at 0.74 s. The other cases are not re-validated with it.
 """
 from __future__ import annotations
 
