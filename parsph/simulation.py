@@ -567,7 +567,7 @@ class Simulation:
         self.dt = float(clock.get("dt", 0.0))  # the last step's (VEM reads it at the next step's start)
         if "dt" not in clock and self.case.fluid.vem and self.step > 0:
             self.log.warn(f"{path} predates checkpointed time steps (2026-12-24): the first step after the restart "
-                             "has no VEM pressure, so the continued run is not bitwise the uninterrupted one")
+                          "has no VEM pressure, so the continued run is not bitwise the uninterrupted one")
         self.restart_step = self.step
         self.log.info(f"restarting from {path} at step {self.step}, t = {self.t:.6g} s")
 
