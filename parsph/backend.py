@@ -20,6 +20,13 @@ JIT_FLAGS = dict(cache=True, fastmath=False, error_model="numpy")
 # prange drivers at one thread (pass 2 of a 2 020-particle plate 0.42 against 0.15 ms).
 
 CPU_JIT = numba.njit(inline="always", **JIT_FLAGS)
+# Neighbour loops index with unsigned integers, ``for k in range(np.uint64(start[i]),
+# np.uint64(start[i + 1])): j = np.uint64(nbr[k])``: Numba gives every signed array index a
+# negative-index wraparound (a compare and a select per index, which LLVM cannot drop because it
+# cannot prove the index >= 0), and the pair loops index about fifteen arrays per pair. Unsigned,
+# the same arithmetic in the same order (the same bits): the 2D dam break's step x1.26, the
+# structure's pass 2 -17 % (benchmarks/README.md, 2026-12-24). Use the unsigned j for indexing
+# only: mixed int64/uint64 arithmetic or comparisons become float64 in Numba.
 # PARSPH_SERIAL_KERNELS=1 compiles the particle loops serially (prange as range): for debugging
 # with NUMBA_BOUNDSCHECK=1, whose checks are unreliable inside parallel loops (numba#9380).
 PARALLEL_JIT = numba.njit(parallel=os.environ.get("PARSPH_SERIAL_KERNELS", "0") in ("", "0"), **JIT_FLAGS)

@@ -146,8 +146,8 @@ def build(jit, w_kernel):
             n2 = tn[i, 2] if three else 0.0
         else:
             m0 = m1 = m2 = n0 = n1 = n2 = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
+        for k in range(np.uint64(start[i]), np.uint64(start[i + 1])):  # unsigned: backend.py
+            j = np.uint64(nbr[k])
             dx = xi0 - x[j, 0]
             dy = xi1 - x[j, 1]
             dz = (xi2 - x[j, 2]) if three else 0.0

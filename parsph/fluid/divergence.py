@@ -141,8 +141,8 @@ def build(jit, w_kernel, f_kernel):
         vi2 = v[i, 2] if three else 0.0
         s = 0.0
         sr = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
+        for k in range(np.uint64(start[i]), np.uint64(start[i + 1])):  # unsigned: backend.py
+            j = np.uint64(nbr[k])
             dx = xi0 - x[j, 0]
             dy = xi1 - x[j, 1]
             dz = (xi2 - x[j, 2]) if three else 0.0
@@ -182,8 +182,8 @@ def build(jit, w_kernel, f_kernel):
         xi0 = x[i, 0]
         xi1 = x[i, 1]
         xi2 = x[i, 2] if three else 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
+        for k in range(np.uint64(start[i]), np.uint64(start[i + 1])):  # unsigned: backend.py
+            j = np.uint64(nbr[k])
             if ptype[j] != FLUID or surface[j] == 0:
                 continue
             dx = xi0 - x[j, 0]
@@ -242,8 +242,8 @@ def build(jit, w_kernel, f_kernel):
         bx = 0.0
         by = 0.0
         bz = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
+        for k in range(np.uint64(start[i]), np.uint64(start[i + 1])):  # unsigned: backend.py
+            j = np.uint64(nbr[k])
             dx = xi0 - x[j, 0]
             dy = xi1 - x[j, 1]
             dz = (xi2 - x[j, 2]) if three else 0.0

@@ -343,8 +343,8 @@ def build(jit, f_kernel, vem_hpdc_pair):
             hx = 0.0  # a^HPDC sum
             hy = 0.0
             hz = 0.0
-            for k in range(start[i], start[i + 1]):
-                j = nbr[k]
+            for k in range(np.uint64(start[i]), np.uint64(start[i + 1])):  # unsigned: backend.py
+                j = np.uint64(nbr[k])
                 dx = xi0 - x[j, 0]
                 dy = xi1 - x[j, 1]
                 dz = (xi2 - x[j, 2]) if three else 0.0

@@ -58,8 +58,8 @@ def build(jit, f_kernel, pair_suction, boundary_pair, thin_boundary):
         pj = p[j]
         mj = mf[j]
         thin = tT[j] > 0.0
-        for k in range(start[j], start[j + 1]):
-            i = nbr[k]
+        for k in range(np.uint64(start[j]), np.uint64(start[j + 1])):  # unsigned: backend.py
+            i = np.uint64(nbr[k])
             if ptype[i] != FLUID:
                 continue
             # the pair exactly as the fluid particle i evaluates it (fluid.wcsph.fluid_rates_one)

@@ -197,8 +197,8 @@ def build(jit, stress_one, rs_prepare_one, dim=0):
         f22 = 0.0
         xi0, xi1, xi2 = row3(x, i, three)
         Xi0, Xi1, Xi2 = row3(X, i, three)
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
+        for k in range(np.uint64(start[i]), np.uint64(start[i + 1])):  # unsigned: backend.py
+            j = np.uint64(nbr[k])
             dx = x[j, 0] - xi0
             dy = x[j, 1] - xi1
             g0 = gi[k, 0]
@@ -226,8 +226,8 @@ def build(jit, stress_one, rs_prepare_one, dim=0):
             F[i, 2, 1] = f21
             F[i, 2, 2] = f22
         num = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
+        for k in range(np.uint64(start[i]), np.uint64(start[i + 1])):  # unsigned: backend.py
+            j = np.uint64(nbr[k])
             q0 = Xi0 - X[j, 0]  # the reference bond X_ij (bitwise the table's former q[k])
             q1 = Xi1 - X[j, 1]
             if three:
@@ -288,8 +288,8 @@ def build(jit, stress_one, rs_prepare_one, dim=0):
         fi20 = F[i, 2, 0] if three else 0.0
         fi21 = F[i, 2, 1] if three else 0.0
         fi22 = F[i, 2, 2] if three else 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
+        for k in range(np.uint64(start[i]), np.uint64(start[i + 1])):  # unsigned: backend.py
+            j = np.uint64(nbr[k])
             b0 = gj[k, 0]
             b1 = gj[k, 1]
             if three:

@@ -47,13 +47,16 @@ def build(jit, cell_key):
             key = cell_key(coords, i, o, cmin, ncell, three)
             if key < 0 or not (ifluid or cfluid[key] != 0):
                 continue
-            for s in range(cell_start[key], cell_start[key + 1]):
+            for s in range(np.uint64(cell_start[key]), np.uint64(cell_start[key + 1])):  # unsigned: backend.py
                 j = order[s]
-                if j == i or not (ifluid or ptype[j] == FLUID):
+                if j == i:  # the signed j for this test and for the list, u for indexing
                     continue
-                dx = xi0 - x[j, 0]
-                dy = xi1 - x[j, 1]
-                dz = (xi2 - x[j, 2]) if three else 0.0
+                u = np.uint64(j)
+                if not (ifluid or ptype[u] == FLUID):
+                    continue
+                dx = xi0 - x[u, 0]
+                dy = xi1 - x[u, 1]
+                dz = (xi2 - x[u, 2]) if three else 0.0
                 if dx * dx + dy * dy + dz * dz < r2list:
                     if fill:
                         out[base + cnt] = j
