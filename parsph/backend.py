@@ -24,7 +24,7 @@ CPU_JIT = numba.njit(inline="always", **JIT_FLAGS)
 # np.uint64(start[i + 1])): j = np.uint64(nbr[k])``: Numba gives every signed array index a
 # negative-index wraparound (a compare and a select per index, which LLVM cannot drop because it
 # cannot prove the index >= 0), and the pair loops index about fifteen arrays per pair. Unsigned,
-# the same arithmetic in the same order (the same bits): the 2D dam break's step x1.26, the
+# the same arithmetic in the same order (the same bits): the 2D dam break's step x1.28, the
 # structure's pass 2 -17 % (benchmarks/README.md, 2026-12-24). Use the unsigned j for indexing
 # only: mixed int64/uint64 arithmetic or comparisons become float64 in Numba.
 # PARSPH_SERIAL_KERNELS=1 compiles the particle loops serially (prange as range): for debugging
