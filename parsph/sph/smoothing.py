@@ -27,10 +27,13 @@ def alpha(dim: int, h: float) -> float:
 def build(jit):
     """Compile the kernel functions with ``jit`` (CPU or CUDA device)."""
 
+    # Divisions by h are written as products with 1/h: inlined into a neighbour loop, 1/h is
+    # loop-invariant and computed once, while r / h and / h^2 would cost two divisions per pair
+    # (the divider, shared with the sqrt of r, bounds the fluid's pair loops).
     @jit
     def w(r, h, a_d):
         """W(r) for r < 2h, else 0."""
-        q = r / h
+        q = r * (1.0 / h)
         if q >= 2.0:
             return 0.0
         t = 1.0 - 0.5 * q
@@ -39,11 +42,12 @@ def build(jit):
     @jit
     def f(r, h, a_d):
         """(dW/dr)/r = -5 alpha_d (1 - q/2)^3 / h^2, for r < 2h, else 0."""
-        q = r / h
+        inv = 1.0 / h
+        q = r * inv
         if q >= 2.0:
             return 0.0
         t = 1.0 - 0.5 * q
-        return -5.0 * a_d * t * t * t / (h * h)
+        return -5.0 * a_d * t * t * t * (inv * inv)
 
     return w, f
 
