@@ -341,8 +341,8 @@ def _cull_fill(start, nbr, n, rowpos, roff, keep, cstart, out):
     """The fill pass: row i copied as it is (rowpos[i] < 0) or its kept entries (keep from
     roff[rowpos[i]] on), from out[cstart[i]] on."""
     for i in numba.prange(n):
-        # unsigned offsets (parsph/backend.py): this copy of the whole list ran at a quarter of the
-        # speed with the signed indices' wraparound (case 3's list at t = 0: 0.85 -> 0.15 ms)
+        # unsigned offsets (parsph/backend.py): this copy of the whole list ran 5x slower with the
+        # signed indices' wraparound (case 3's list at t = 0: 0.85 -> 0.15 ms)
         base = np.uint64(cstart[i])
         s = np.uint64(start[i])
         e = np.uint64(start[i + 1])

@@ -28,8 +28,11 @@ def build(jit):
     """Compile the kernel functions with ``jit`` (CPU or CUDA device)."""
 
     # Divisions by h are written as products with 1/h: inlined into a neighbour loop, 1/h is
-    # loop-invariant and computed once, while r / h and / h^2 would cost two divisions per pair
-    # (the divider, shared with the sqrt of r, bounds the fluid's pair loops).
+    # loop-invariant and computed once, while r / h and / h^2 cost two divisions per pair, the
+    # first on each pair's critical path (sqrt -> q -> F -> every term) and both on the divider
+    # the sqrt uses. Measured: fluid rates -14 %, div u -26 % (benchmarks/README.md, 2026-12-25;
+    # removing other divisions of the pair terms gave nothing). The product differs from the
+    # division in the last bit only.
     @jit
     def w(r, h, a_d):
         """W(r) for r < 2h, else 0."""
