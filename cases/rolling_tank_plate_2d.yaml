@@ -64,6 +64,14 @@
 #   |F_x| <= 52 N/m. Min fluid-structure distance per 0.1 s window: 0.81 0.61 0.58 0.22 0.20 0.23
 #   0.12 0.08 0.21 0.01 0.42 0.33 dp; median over the outputs 0.66 dp, 21 % below 0.5 dp: FAILS,
 #   the close approaches now at the tip (y = 0.115 m, often at p < 0, e.g. -1.2 kPa at 0.40 s).
+# Full tier as is (1 rank x 2 threads, 2026-12-25, 0.63 M particle-steps/s, ~28 steps/s: the 5 s
+#   take ~5 h here), stopped by the session's end at t = 2.70 s (run directory lost with it):
+#   every output above 0.5 dp (min 0.601 dp at t = 1.27 s, at the tip's height; median 0.77 dp;
+#   per 0.1 s window 0.60-0.90 dp); fluid mass exact, no outflow, no stray; tip seen from the tank
+#   -7.6 .. +9.3 mm; |F_x| <= 55 N/m. Dominant tip frequency over 1.5-2.70 s (the criterion's
+#   window, 1.55 cycles): 1.290 Hz, FAILS 2 % of 0.8237 (the fit takes the higher harmonics
+#   of the sloshing in that short window); over 0.5-2.70 s (1.8 cycles) 0.829 Hz (+0.65 %), over
+#   1.0-2.70 s 0.799 Hz (-2.9 %). The 1.5-5 s window (~2.9 cycles) is not measured yet.
 # Tiers: CI   --set time.end=0.1 (start-up only, runs here in minutes)
 #        full (this file, 5 s) and --set particles.dp=0.001 (refinement): hours here, use jobs/
 case:
