@@ -68,11 +68,11 @@
 #   take ~5 h here), stopped by the session's end at t = 2.70 s (run directory lost with it):
 #   every output above 0.5 dp (min 0.601 dp at t = 1.27 s, at the tip's height; median 0.77 dp;
 #   per 0.1 s window 0.60-0.90 dp); fluid mass exact, no outflow, no stray; tip seen from the tank
-#   -7.6 .. +9.3 mm; |F_x| <= 55 N/m. Dominant tip frequency over 1.5-2.70 s (the criterion's
-#   window, 1.55 cycles): 1.290 Hz, FAILS 2 % of 0.8237 (FFT peak 1.52 Hz; not examined: the
-#   short window may be dominated by the sloshing's faster content); over 0.5-2.70 s (1.8
-#   cycles) 0.829 Hz (+0.65 %), over
-#   1.0-2.70 s 0.799 Hz (-2.9 %). The 1.5-5 s window (~2.9 cycles) is not measured yet.
+#   -7.6 .. +9.3 mm; |F_x| <= 55 N/m. Dominant tip frequency over 1.5-2.70 s (the part of the
+#   criterion's window reached, 1.55 cycles): 1.290 Hz, FAILS 2 % of 0.8237 (FFT peak 1.52 Hz;
+#   not examined: the short window may be dominated by the sloshing's faster content); over
+#   0.5-2.70 s (1.8 cycles) 0.829 Hz (+0.65 %), over 1.0-2.70 s 0.799 Hz (-2.9 %). The 1.5-5 s
+#   window (~2.9 cycles) is not measured yet.
 # Tiers: CI   --set time.end=0.1 (start-up only, runs here in minutes)
 #        full (this file, 5 s) and --set particles.dp=0.001 (refinement): hours here, use jobs/
 case:

@@ -257,8 +257,9 @@ def test_case2_dhgc_period_error_below_constant_alpha_5(runs):
 @pytest.mark.validation
 @pytest.mark.timeout(0)
 def test_case3_rolling_tank(runs):
-    """Tip frequency over 1.5-5 s and the 0.5 dp distance; not run to 5 s here (to 1 s: every
-    output above 0.5 dp, min 0.625 dp)."""
+    """Tip frequency over 1.5-5 s and the 0.5 dp distance; not run to 5 s here (to 2.70 s,
+    2026-12-25: every output above 0.5 dp, min 0.601 dp; frequency over 1.5-2.70 s 1.290 Hz,
+    fails; the case header)."""
     _all_pass(runs("case3/rolling_tank"))
 
 
