@@ -10,7 +10,8 @@ all of parsph's sources makes any change start a fresh cache.
 
 Where: ``$NUMBA_CACHE_DIR/parsph-src-<key>`` when NUMBA_CACHE_DIR is set, else
 ``$XDG_CACHE_HOME/parsph/numba-cache/parsph-src-<key>`` (``~/.cache`` without XDG_CACHE_HOME), with
-``-serial`` / ``-boundscheck`` appended under PARSPH_SERIAL_KERNELS=1 / NUMBA_BOUNDSCHECK=1 (numba's
+``-serial`` / ``-boundscheck`` / ``-fma`` appended under PARSPH_SERIAL_KERNELS=1 / NUMBA_BOUNDSCHECK=1 /
+PARSPH_FMA=1 (numba's
 cache index ignores such compile options too, numba#6845, so they need a directory of their own). The
 key is the first 12 hex digits of the SHA-256 over the relative paths and contents of
 ``parsph/**/*.py``, read once at import (about 0.6 MB, a few ms). Sibling ``parsph-src-*`` directories
@@ -30,7 +31,7 @@ KEEP = 4  # newest sibling cache directories kept (other versions of the sources
 PREFIX = "parsph-src-"
 # the names configure() makes; nothing else is ever taken for one (a user's own
 # NUMBA_CACHE_DIR such as $SCRATCH/parsph-numba, jobs/env.sh's parsph-numba-<jobid>)
-VERSIONED = re.compile(r"^parsph-src-[0-9a-f]{12}(-serial)?(-boundscheck)?$")
+VERSIONED = re.compile(r"^parsph-src-[0-9a-f]{12}(-serial)?(-boundscheck)?(-fma)?$")
 PRUNE_AGE_S = 86400.0  # never delete a directory used within the last day (a run of another version)
 
 
@@ -95,7 +96,8 @@ def configure() -> str:
     root = os.path.dirname(os.path.abspath(__file__))
     base = base_dir()
     # compile switches that numba's cache index does not see either (target options, numba#6845)
-    flags = "".join(f"-{name}" for var, name in (("PARSPH_SERIAL_KERNELS", "serial"), ("NUMBA_BOUNDSCHECK", "boundscheck"))
+    flags = "".join(f"-{name}" for var, name in (("PARSPH_SERIAL_KERNELS", "serial"), ("NUMBA_BOUNDSCHECK", "boundscheck"),
+                                                             ("PARSPH_FMA", "fma"))
                     if os.environ.get(var, "0") not in ("", "0"))
     path = os.path.join(base, f"{PREFIX}{source_key(root)}{flags}")
     try:

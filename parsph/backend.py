@@ -12,7 +12,18 @@ import numba
 
 # fastmath stays off: it lets LLVM reassociate sums, which would make results depend on the
 # vectorisation width and break the bitwise 1-rank = N-rank guarantee.
-JIT_FLAGS = dict(cache=True, fastmath=False, error_model="numpy")
+# PARSPH_FMA=1 (opt-in) allows only its "contract" flag: LLVM may fuse a multiply and the add
+# that uses it into one FMA instruction (one rounding instead of two). Measured 2026-12-25
+# (benchmarks/fma.py, benchmarks/README.md): 2D dam break x1.07-1.23, the 2D FSI dam break
+# x1.10-1.19, the structure's pass 2 x1.07-1.23. Not the default because it broke the
+# 1-rank = N-rank equality: the 2-rank cantilever of tests/mpi/test_two_ranks.py (structure,
+# face clamp) drifted from its 1-rank run with a fresh compile cache (twice) and matched it with
+# a warm one (four times). Where LLVM fuses depends on the code around an expression, not on the
+# expression alone (our guess, not traced: inlining of callees compiled in the same process
+# against ones loaded from the cache). Without contraction, IEEE arithmetic gives the same bits
+# whatever the code around it.
+FMA = os.environ.get("PARSPH_FMA", "0") not in ("", "0")
+JIT_FLAGS = dict(cache=True, fastmath=({"contract"} if FMA else False), error_model="numpy")
 # Never compile one Python function twice with different options (e.g. a serial copy of a
 # prange driver, ``SERIAL_JIT(f.py_func)``): numba's cache index ignores the target options
 # (numba#6845), so both names load whichever variant was compiled first. The structure passes

@@ -132,6 +132,9 @@ def cmd_info(args) -> int:
     print(f"parsph {__version__}  python {sys.version.split()[0]}  numpy {numpy.__version__}  numba {numba.__version__}")
     print(f"numba threads: {numba.config.NUMBA_NUM_THREADS} (NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', 'unset')}), "
           f"cache dir: {numba.config.CACHE_DIR} (one per version of the sources)")
+    from parsph import backend
+
+    print(f"CPU kernels: FMA contraction {'on (PARSPH_FMA=1)' if backend.FMA else 'off (the default)'}")
     print(f"h5py {h5py.__version__}, HDF5 {h5py.version.hdf5_version}, parallel (mpio): {h5py.get_config().mpi}")
     try:
         from mpi4py import MPI

@@ -34,6 +34,8 @@ Equality with the CPU (what can break it on a real GPU):
     steps. ``disable_fma_contraction`` (called at import on a real device) passes ``-fma=0`` to
     NVVM for every compilation without fastmath, by wrapping ``numba.cuda.cudadrv.nvvm.compile_ir``
     (numba-cuda 0.30 has no public option for it; the wrapper is a no-op if the internal moves).
+    The CPU contracts only with PARSPH_FMA=1 (parsph.backend, opt-in): device and CPU then agree
+    to rounding, not bitwise.
     ``prec_div`` and ``prec_sqrt`` are on by default (IEEE division and square root), as on the CPU.
   * Transcendentals. ``math.log`` (neo-Hookean stress only) comes from libdevice on the GPU and
     from the C library on the CPU: both are faithfully rounded but may differ by one ulp.

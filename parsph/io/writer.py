@@ -12,7 +12,7 @@ import os
 import h5py
 import numpy as np
 
-from parsph import __version__
+from parsph import __version__, backend
 from parsph.io import layout
 from parsph.particles.fields import FIELDS, SET_NAMES, SET_TYPES, SOLID, WALL
 
@@ -59,6 +59,7 @@ def _write_attrs(f, comm, kind, attrs, writer):
     f.attrs["format_version"] = layout.FORMAT_VERSION
     f.attrs["kind"] = kind
     f.attrs["parsph_version"] = __version__
+    f.attrs["cpu_fma"] = backend.FMA  # PARSPH_FMA=1 builds differ from default ones in the last bits
     f.attrs["nranks"] = comm.size
     f.attrs["writer"] = writer
     for k, v in attrs.items():

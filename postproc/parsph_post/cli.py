@@ -58,7 +58,7 @@ def _cmd_info(args) -> int:
     a = run.attrs(src)
     print(f"file         {src.relative_to(run.path)} (kind {a.get('kind', '?')}, parsph {a.get('parsph_version', '?')})")
     print(f"dim {a.get('dim', '?')}  dp {a.get('dp', '?')} m  h {a.get('h', '?')} m  kernel {a.get('kernel', '?')}  "
-          f"nranks {a.get('nranks', '?')}  writer {a.get('writer', '?')}")
+          f"nranks {a.get('nranks', '?')}  writer {a.get('writer', '?')}  cpu fma {a.get('cpu_fma', '?')}")
     for name, s in run.sets(src).items():
         fields = ", ".join(f"{k} [{v['unit'] or '?'}]" + ("" if len(v["shape"]) == 1 else f" {v['shape'][1:]}")
                            for k, v in s["fields"].items())

@@ -75,7 +75,7 @@ def test_prune_keeps_the_newest_the_current_and_the_recently_used(tmp_path):
 
 
 def test_debugging_switches_get_their_own_directory(tmp_path, monkeypatch):
-    """PARSPH_SERIAL_KERNELS / NUMBA_BOUNDSCHECK change the compiled code, which numba's cache
+    """PARSPH_SERIAL_KERNELS / NUMBA_BOUNDSCHECK / PARSPH_FMA change the compiled code, which numba's cache
     index does not see: they must not load (or overwrite) the normal build's entries."""
     import numba.core.config
 
@@ -84,9 +84,10 @@ def test_debugging_switches_get_their_own_directory(tmp_path, monkeypatch):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     key = nc.source_key(str(PKG))
     for env, suffix in (({}, ""), ({"PARSPH_SERIAL_KERNELS": "1"}, "-serial"),
-                        ({"PARSPH_SERIAL_KERNELS": "1", "NUMBA_BOUNDSCHECK": "1"}, "-serial-boundscheck")):
-        monkeypatch.delenv("PARSPH_SERIAL_KERNELS", raising=False)
-        monkeypatch.delenv("NUMBA_BOUNDSCHECK", raising=False)
+                        ({"PARSPH_SERIAL_KERNELS": "1", "NUMBA_BOUNDSCHECK": "1"}, "-serial-boundscheck"),
+                        ({"PARSPH_FMA": "1"}, "-fma"), ({"PARSPH_FMA": "0"}, "")):
+        for var in ("PARSPH_SERIAL_KERNELS", "NUMBA_BOUNDSCHECK", "PARSPH_FMA"):
+            monkeypatch.delenv(var, raising=False)
         monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
         for k, v in env.items():
             monkeypatch.setenv(k, v)
