@@ -35,6 +35,13 @@ VERSIONED = re.compile(r"^parsph-src-[0-9a-f]{12}(-serial)?(-boundscheck)?(-fma)
 PRUNE_AGE_S = 86400.0  # never delete a directory used within the last day (a run of another version)
 
 
+def env_switch(var: str) -> bool:
+    """A compile switch of the environment is on unless unset, empty or "0". parsph.backend reads
+    its switches with this too, so a switch that changes the compiled code always changes the
+    cache directory (configure)."""
+    return os.environ.get(var, "0") not in ("", "0")
+
+
 def source_key(root: str) -> str:
     """12 hex digits of SHA-256 over every ``*.py`` under ``root`` (relative path and bytes, in
     sorted order): the same key for the same sources on any machine and rank."""
@@ -98,7 +105,7 @@ def configure() -> str:
     # compile switches that numba's cache index does not see either (target options, numba#6845)
     flags = "".join(f"-{name}" for var, name in (("PARSPH_SERIAL_KERNELS", "serial"), ("NUMBA_BOUNDSCHECK", "boundscheck"),
                                                              ("PARSPH_FMA", "fma"))
-                    if os.environ.get(var, "0") not in ("", "0"))
+                    if env_switch(var))
     path = os.path.join(base, f"{PREFIX}{source_key(root)}{flags}")
     try:
         os.makedirs(path, exist_ok=True)

@@ -10,6 +10,8 @@ import os
 
 import numba
 
+from parsph._numba_cache import env_switch
+
 # fastmath stays off: it lets LLVM reassociate sums, which would make results depend on the
 # vectorisation width and break the bitwise 1-rank = N-rank guarantee.
 # PARSPH_FMA=1 (opt-in) allows only its "contract" flag: LLVM may fuse a multiply and the add
@@ -22,7 +24,7 @@ import numba
 # expression alone (our guess, not traced: inlining of callees compiled in the same process
 # against ones loaded from the cache). Without contraction, IEEE arithmetic gives the same bits
 # whatever the code around it.
-FMA = os.environ.get("PARSPH_FMA", "0") not in ("", "0")
+FMA = env_switch("PARSPH_FMA")
 JIT_FLAGS = dict(cache=True, fastmath=({"contract"} if FMA else False), error_model="numpy")
 # Never compile one Python function twice with different options (e.g. a serial copy of a
 # prange driver, ``SERIAL_JIT(f.py_func)``): numba's cache index ignores the target options
@@ -40,7 +42,7 @@ CPU_JIT = numba.njit(inline="always", **JIT_FLAGS)
 # only: mixed int64/uint64 arithmetic or comparisons become float64 in Numba.
 # PARSPH_SERIAL_KERNELS=1 compiles the particle loops serially (prange as range): for debugging
 # with NUMBA_BOUNDSCHECK=1, whose checks are unreliable inside parallel loops (numba#9380).
-PARALLEL_JIT = numba.njit(parallel=os.environ.get("PARSPH_SERIAL_KERNELS", "0") in ("", "0"), **JIT_FLAGS)
+PARALLEL_JIT = numba.njit(parallel=not env_switch("PARSPH_SERIAL_KERNELS"), **JIT_FLAGS)
 SERIAL_JIT = numba.njit(**JIT_FLAGS)
 
 
