@@ -12,6 +12,7 @@ reference pair.
 from __future__ import annotations
 
 import argparse
+import inspect
 import sys
 import time
 from pathlib import Path
@@ -44,12 +45,12 @@ def main():
     finally:
         pairs.second_all = second_all
     args = list(recorded["args"])
-    n_pairs = args[4].shape[0]  # nbr
-    hg_at = 17  # second_all(x, v, X, start, nbr, ga, gj, wh, fr, P, F, alpha, B, rho, rho0, Ey, c0, hg, rs, ...)
-    print(f"rotating square, {args[3].shape[0] - 1} rows, {n_pairs} reference pairs, {a.threads} thread(s)")
+    at = {name: k for k, name in enumerate(inspect.signature(second_all.py_func).parameters)}
+    n_pairs = args[at["nbr"]].shape[0]
+    print(f"rotating square, {args[at['start']].shape[0] - 1} rows, {n_pairs} reference pairs, {a.threads} thread(s)")
     for hg, rs, what in ((False, False, "PK1 only"), (True, False, "PK1 + hourglass"), (False, True, "PK1 + RS"),
                          (True, True, "PK1 + hourglass + RS (enhanced)")):
-        args[hg_at], args[hg_at + 1] = hg, rs
+        args[at["hg"]], args[at["rs"]] = hg, rs
         second_all(*args)
         best = float("inf")
         for _ in range(a.repeats):
